@@ -1,0 +1,25 @@
+# Third-party dependencies, each wrapped once in an imported or interface target.
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+pkg_check_modules(SNAPPY REQUIRED IMPORTED_TARGET snappy)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)
+find_package(simdjson REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+
+if(JP_WITH_RENDER)
+  pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+endif()
+
+if(JP_WITH_TORCH)
+  # Debian's libtorch-dev by default; any other LibTorch (e.g. a CUDA build) via CMAKE_PREFIX_PATH.
+  find_package(Torch REQUIRED)
+  add_library(jp_torch INTERFACE)
+  target_link_libraries(jp_torch INTERFACE ${TORCH_LIBRARIES})
+  # TORCH_CXX_FLAGS carries the ABI define of the LibTorch build.
+  separate_arguments(_jp_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
+  target_compile_options(jp_torch INTERFACE ${_jp_torch_flags})
+endif()

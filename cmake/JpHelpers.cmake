@@ -1,0 +1,44 @@
+# jp_warnings: the project's warning flags, linked PRIVATE into every target.
+add_library(jp_warnings INTERFACE)
+target_compile_options(jp_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-unused-parameter>)
+if(JP_WERROR)
+  target_compile_options(jp_warnings INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
+endif()
+
+# jp_add_library(<stage> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TORCH])
+# One library per pipeline stage: target jp_<stage>, alias jp::<stage>, sources under src/jp/<stage>.
+# TORCH links LibTorch publicly and gives the target a precompiled torch header.
+function(jp_add_library stage)
+  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  set(target jp_${stage})
+  add_library(${target} STATIC ${ARG_SOURCES})
+  add_library(jp::${stage} ALIAS ${target})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS} jp_warnings)
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(ARG_TORCH)
+    target_link_libraries(${target} PUBLIC jp_torch)
+    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+  endif()
+endfunction()
+
+# jp_add_test(<name> SOURCES ... DEPS ... [LABELS ...] [TORCH])
+# One GoogleTest executable, its tests discovered by CTest. JP_SHARED_DIR is passed through
+# the environment (default <repo>/../shared) so real-data tests can find the shared folder.
+function(jp_add_test name)
+  cmake_parse_arguments(ARG "TORCH" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} jp_test_support GTest::gtest_main jp_warnings)
+  if(ARG_TORCH)
+    target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+  endif()
+  set(labels unit)
+  if(ARG_LABELS)
+    set(labels ${ARG_LABELS})
+  endif()
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    PROPERTIES LABELS "${labels}"
+    DISCOVERY_TIMEOUT 60)
+endfunction()

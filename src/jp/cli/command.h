@@ -1,0 +1,29 @@
+// One subcommand of the `jointpred` binary: its CLI11 app and what to run once parsed.
+// Flags are parsed only here in cli/ and copied into typed options before any library call.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+namespace jp::cli {
+
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;  // returns the process exit code
+};
+
+// Thrown by a command for a data-driven failure; main prints "jointpred: <message>", exits 1.
+class CommandError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Each commands/<name>.cpp defines one of these.
+Command add_inspect_command(CLI::App& root);
+Command add_parquet_cat_command(CLI::App& root);
+Command add_parquet_meta_command(CLI::App& root);
+
+}  // namespace jp::cli
