@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -17,9 +18,10 @@
 namespace jp::io {
 
 struct WriterOptions {
-  Codec codec = Codec::kSnappy;     // kSnappy or kUncompressed
-  bool dictionary = false;          // dictionary-encode columns (RLE_DICTIONARY indices)
-  int64_t row_group_size = 1 << 20; // rows per row group
+  Codec codec = Codec::kSnappy;  // kSnappy or kUncompressed (kGzip, kZstd also work)
+  bool dictionary = false;       // dictionary-encode columns (RLE_DICTIONARY indices; not bools)
+  int64_t row_group_size = 1 << 20;  // rows per row group
+  int64_t data_page_size = 1 << 20;  // target bytes of values per data page (pages split by rows)
   std::string created_by = "jointpred";
   std::vector<KeyValue> key_value_metadata;
 };
@@ -38,7 +40,8 @@ class ParquetWriter {
   // One list of doubles per row.
   void add_double_list_column(std::string name, std::vector<std::vector<double>> values);
 
-  // Serialises the file.
+  // Serialises the file. Errors (unequal column lengths, duplicate or empty names, invalid
+  // UTF-8 in a string column, bad options) name the column and the cause.
   Expected<std::vector<uint8_t>> to_bytes() const;
   // Serialises and writes atomically (temporary file + rename).
   Status write(const std::filesystem::path& path) const;
