@@ -1,0 +1,1 @@
+jp_add_test(core_test SOURCES core_test.cpp DEPS jp::core LABELS unit)

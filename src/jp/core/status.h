@@ -12,15 +12,22 @@
 
 namespace jp {
 
+// Tag type so that `return Error{"..."}` converts to any Expected<T> (and to Status).
+struct Error {
+  std::string message;
+};
+
 // A success, or an error message. Messages are one line: "<what>: <cause>".
 class [[nodiscard]] Status {
  public:
   Status() = default;
+  Status(Error error) : message_(std::move(error.message)) {}  // NOLINT: implicit
   static Status ok() { return Status(); }
   static Status error(std::string message) { return Status(std::move(message)); }
 
   bool is_ok() const { return !message_.has_value(); }
   explicit operator bool() const { return is_ok(); }
+  const Status& status() const { return *this; }
   const std::string& message() const {
     JP_CHECK(message_.has_value(), "Status::message() on an ok status");
     return *message_;
@@ -34,11 +41,6 @@ class [[nodiscard]] Status {
  private:
   explicit Status(std::string message) : message_(std::move(message)) {}
   std::optional<std::string> message_;
-};
-
-// Tag type so that `return Error{"..."}` converts to any Expected<T>.
-struct Error {
-  std::string message;
 };
 
 // A value of type T or an error message.
