@@ -1,0 +1,88 @@
+#include "jp/data/collate.h"
+
+#include <cstring>
+
+#include "jp/core/check.h"
+#include "jp/scene/feature_layout.h"
+
+namespace jp::data {
+
+namespace {
+
+using TensorField = torch::Tensor SceneTensors::*;
+
+// Concatenates scene.*field along dim 0 into one fresh tensor; all share trailing sizes.
+torch::Tensor concat_rows(std::span<const SceneTensors> scenes, TensorField field) {
+  JP_CHECK(!scenes.empty(), "collate: empty batch");
+  const torch::Tensor& first = scenes[0].*field;
+  std::vector<int64_t> sizes = first.sizes().vec();
+  int64_t rows = 0;
+  for (const SceneTensors& scene : scenes) {
+    const torch::Tensor& t = scene.*field;
+    JP_CHECK(t.dim() == first.dim() && t.scalar_type() == first.scalar_type() &&
+                 t.sizes().slice(1) == first.sizes().slice(1),
+             "collate: scenes disagree in trailing shape or dtype (", t.sizes(), " vs ",
+             first.sizes(), ")");
+    rows += t.size(0);
+  }
+  sizes[0] = rows;
+  torch::Tensor out = torch::empty(sizes, first.options().device(torch::kCPU));
+  char* dst = static_cast<char*>(out.data_ptr());
+  for (const SceneTensors& scene : scenes) {
+    const torch::Tensor t = (scene.*field).contiguous();
+    const size_t bytes = t.numel() * t.element_size();
+    if (bytes > 0) std::memcpy(dst, t.data_ptr(), bytes);
+    dst += bytes;
+  }
+  return out;
+}
+
+}  // namespace
+
+SceneBatch collate_inputs(std::span<const SceneTensors> scenes) {
+  SceneBatch batch;
+  batch.actors = concat_rows(scenes, &SceneTensors::actors);
+  batch.lanes = concat_rows(scenes, &SceneTensors::lanes);
+  batch.rpe.reserve(scenes.size());
+  batch.num_actors.reserve(scenes.size());
+  batch.num_lanes.reserve(scenes.size());
+  for (const SceneTensors& scene : scenes) {
+    batch.rpe.push_back(scene.rpe.clone(torch::MemoryFormat::Contiguous));
+    batch.num_actors.push_back(scene.num_actors());
+    batch.num_lanes.push_back(scene.num_lanes());
+  }
+  return batch;
+}
+
+SceneTargets collate_targets(std::span<const SceneTensors> scenes) {
+  SceneTargets targets;
+  targets.pos_fut = concat_rows(scenes, &SceneTensors::pos_fut);
+  targets.ang_fut = concat_rows(scenes, &SceneTensors::ang_fut);
+  targets.vel_fut = concat_rows(scenes, &SceneTensors::vel_fut);
+  targets.has_fut = concat_rows(scenes, &SceneTensors::pad_fut).ne(0);
+  targets.train_mask = concat_rows(scenes, &SceneTensors::train_mask);
+  targets.yaw_loss_mask = concat_rows(scenes, &SceneTensors::yaw_loss_mask);
+  targets.actor_ctrs = concat_rows(scenes, &SceneTensors::actor_ctrs);
+  targets.actor_vecs = concat_rows(scenes, &SceneTensors::actor_vecs);
+  const int64_t batch_size = static_cast<int64_t>(scenes.size());
+  targets.orig = torch::empty({batch_size, 2}, torch::kFloat32);
+  targets.rot = torch::empty({batch_size, 2, 2}, torch::kFloat32);
+  float* orig = targets.orig.data_ptr<float>();
+  float* rot = targets.rot.data_ptr<float>();
+  for (int64_t b = 0; b < batch_size; ++b) {
+    const SceneTensors& scene = scenes[b];
+    std::memcpy(orig + 2 * b, scene.orig.contiguous().data_ptr<float>(), 2 * sizeof(float));
+    std::memcpy(rot + 4 * b, scene.rot.contiguous().data_ptr<float>(), 4 * sizeof(float));
+    targets.num_actors.push_back(scene.num_actors());
+    targets.scored_actor_indices.push_back(scene.scored_actor_indices);
+    targets.scenario_ids.push_back(scene.scenario_id);
+    targets.track_ids.push_back(scene.track_ids);
+  }
+  return targets;
+}
+
+CollatedBatch collate(std::span<const SceneTensors> scenes) {
+  return {collate_inputs(scenes), collate_targets(scenes)};
+}
+
+}  // namespace jp::data

@@ -1,0 +1,135 @@
+// The on-disk preprocessing cache: SIMPL scenes (the SceneTensors fields) in sharded, versioned,
+// memory-mapped binary files.
+//
+// Why sharded + mmap, not one file per scenario: AV2 train has ~200k scenarios; one file each
+// costs an open/read/close per sample (~10-30 us of syscalls and a copy of every byte) and
+// 200k inodes. A shard holds up to `scenes_per_shard` consecutive scenarios; the dataset maps
+// every shard once at open, and get(i) wraps the record's arrays as tensors that view the
+// mapping: no read, no copy, no parse beyond a few strings (the bytes are touched only when
+// used, e.g. by collate's single memcpy). Shards are written whole with jp::write_file_atomic,
+// so a reader never sees a partial shard; the manifest is written last, so an interrupted run
+// never looks like a complete cache.
+//
+// Layout (all integers little-endian, every section 64-byte aligned):
+//   <dir>/manifest.json       format, format_version, options_hash (hex), scene_options (text),
+//                             num_scenes, shards [{file, num_records}], skipped [{scenario_id,
+//                             reason}]
+//   <dir>/shard_NNNNN.jps     ShardHeader (64 B) | index: num_records x {u64 offset, u64 bytes}
+//                             | records
+//   record                    RecordHeader (64 B) | meta (ids, categories, scored indices)
+//                             | f32 orig[2] rot[4] actor_ctrs[Na,2] actor_vecs[Na,2]
+//                               lane_ctrs[Nl,2] lane_vecs[Nl,2] actors[Na,14,H] lanes[Nl,P,16]
+//                               rpe[5,N,N] pos_fut[Na,F,2] ang_fut[Na,F,2] vel_fut[Na,F,2]
+//                             | i16 pad_fut[Na,F] | u8 train_mask[Na] yaw_loss_mask[Na]
+//                             | i64 lane_token_segment[Nl]
+// A reader rejects: another magic, another format version or options hash (stale cache, with a
+// message saying so), a file shorter than its header says (truncated), an index or record that
+// points outside the file, a record whose sizes disagree with its dimensions.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "jp/core/status.h"
+#include "jp/data/mapped_file.h"
+#include "jp/data/scene_tensors.h"
+#include "jp/scene/scene_options.h"
+#include "jp/scene/simpl_scene.h"
+
+namespace jp::data {
+
+inline constexpr uint32_t kCacheFormatVersion = 1;
+inline constexpr char kCacheManifestName[] = "manifest.json";
+
+// The cache key of the scene options: SceneOptions::hash() (every field that changes the data).
+uint64_t cache_options_hash(const scene::SceneOptions& options);
+
+// One scene as a cache record (self-contained bytes, see the layout above).
+std::vector<uint8_t> encode_cache_record(const scene::SimplScene& scene);
+
+// A mapped, validated shard file.
+class CacheShard {
+ public:
+  // Validates magic, version, options hash, file size and the index. `expected_hash` nullopt
+  // accepts any hash.
+  static Expected<CacheShard> open(const std::filesystem::path& path,
+                                   std::optional<uint64_t> expected_hash);
+  int64_t num_records() const { return static_cast<int64_t>(index_.size()); }
+  uint64_t options_hash() const { return options_hash_; }
+  const std::filesystem::path& path() const { return file_->path(); }
+  // The record as tensors that view the mapping (read-only memory: never modify them in place;
+  // clone() to own). Errors name the file and the record.
+  Expected<SceneTensors> record(int64_t index) const;
+
+ private:
+  std::shared_ptr<const MappedFile> file_;
+  c10::Storage storage_;  // the whole mapping, shared by every tensor of every record
+  std::string name_;      // file name for errors
+  std::vector<std::pair<uint64_t, uint64_t>> index_;  // (offset, bytes)
+  uint64_t options_hash_ = 0;
+};
+
+// A CPU byte storage over [data, data + size) that keeps `owner` alive as long as any tensor
+// uses it (one per mapped shard; tensors of a record share it, no per-tensor deleter).
+c10::Storage storage_over(const uint8_t* data, size_t size, std::shared_ptr<const void> owner);
+
+// Decodes the record at [offset, offset + size) of `bytes`; the tensors view the storage.
+// Errors are prefixed with `what` (e.g. "shard_00003.jps") and the record number.
+Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t offset, size_t size,
+                                           std::string_view what, int64_t record = 0);
+
+// Writes a cache from scenes offered in any order by any number of threads. The scenes are
+// numbered 0..total-1 (e.g. the discovered scenario order); shard k holds the successful ones of
+// [k * scenes_per_shard, (k + 1) * scenes_per_shard) in that order, written as soon as all of
+// them have been offered.
+class CacheWriter {
+ public:
+  struct Skipped {
+    std::string scenario_id;
+    std::string reason;
+  };
+
+  // Creates `dir` and removes a previous manifest (the cache is incomplete until finish()).
+  static Expected<std::unique_ptr<CacheWriter>> create(const std::filesystem::path& dir,
+                                                       const scene::SceneOptions& options,
+                                                       int64_t total, int scenes_per_shard = 256);
+  // Thread-safe; exactly one add() or skip() per sequence number. A shard write error is returned
+  // by the call that completed the shard (and again by finish()).
+  Status add(int64_t sequence, std::vector<uint8_t> record);
+  Status skip(int64_t sequence, std::string scenario_id, std::string reason);
+  // Writes the manifest. Fails if a sequence number was never offered or a shard failed.
+  Status finish();
+
+  int64_t num_written() const;
+  // The skipped scenes in sequence order (complete after finish()).
+  std::vector<Skipped> skipped() const;
+
+ private:
+  CacheWriter() = default;
+  Status offer(int64_t sequence, std::vector<uint8_t> record, const Skipped* skipped);
+  Status write_shard(int64_t shard, std::vector<std::vector<uint8_t>> records);
+
+  std::filesystem::path dir_;
+  uint64_t options_hash_ = 0;
+  std::string options_text_;
+  int64_t total_ = 0;
+  int scenes_per_shard_ = 256;
+  mutable std::mutex mutex_;
+  std::vector<std::vector<uint8_t>> pending_;  // [total] records not yet written
+  std::vector<uint8_t> offered_;               // [total]
+  std::vector<int> remaining_per_shard_;
+  std::vector<int64_t> records_per_shard_;            // -1 until written
+  std::vector<std::pair<int64_t, Skipped>> skipped_;  // (sequence, scene)
+  Status first_error_;
+  int64_t written_ = 0;
+};
+
+std::string shard_file_name(int64_t shard);
+
+}  // namespace jp::data
