@@ -1,0 +1,20 @@
+jp_add_library(models
+  SOURCES
+    simpl_options.cpp
+    model_output.cpp
+    threads.cpp
+    layers/mlp.cpp
+    layers/res1d.cpp
+    layers/conv1d_block.cpp
+    layers/point_aggregate_block.cpp
+    layers/multihead_attention.cpp
+    layers/sft_kernels.cpp
+    layers/sft_layer.cpp
+    simpl/actor_net.cpp
+    simpl/lane_net.cpp
+    simpl/fusion_net.cpp
+    simpl/simpl_model.cpp
+    decoders/bezier.cpp
+    decoders/mlp_decoder.cpp
+  PUBLIC_DEPS jp::core
+  TORCH)

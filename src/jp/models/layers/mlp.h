@@ -1,0 +1,20 @@
+// The reference's MLP building block: nn.Sequential(Linear, LayerNorm, ReLU[, Linear, ...]).
+// Children are numbered like the Python Sequential ("0" Linear, "1" LayerNorm, "2" ReLU, "3" ...)
+// so parameter names match the reference state dict (e.g. `lane_net.aggre1.fc1.3.weight`).
+#pragma once
+
+#include <torch/nn/modules/container/sequential.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace jp::models {
+
+// Appends Linear(in, out) -> LayerNorm(out, eps 1e-5) -> ReLU to `seq`.
+void append_linear_norm_relu(torch::nn::Sequential& seq, int64_t in_features, int64_t out_features);
+
+// Linear -> LN -> ReLU for each consecutive pair of `widths` (widths.size() >= 2), optionally
+// ending with a plain Linear(widths.back(), final_out) when final_out > 0.
+torch::nn::Sequential make_mlp(const std::vector<int64_t>& widths, int64_t final_out = 0);
+
+}  // namespace jp::models

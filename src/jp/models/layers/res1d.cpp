@@ -1,0 +1,41 @@
+#include "jp/models/layers/res1d.h"
+
+#include <numeric>
+
+namespace jp::models {
+
+Res1dImpl::Res1dImpl(const Res1dOptions& options) : options_(options) {
+  const int64_t cin = options.in_channels();
+  const int64_t cout = options.out_channels();
+  const int64_t pad = (options.kernel_size() - 1) / 2;
+  const int64_t groups = std::gcd(options.num_groups(), cout);
+  conv1_ = register_module(
+      "conv1", torch::nn::Conv1d(torch::nn::Conv1dOptions(cin, cout, options.kernel_size())
+                                     .stride(options.stride())
+                                     .padding(pad)
+                                     .bias(false)));
+  conv2_ = register_module(
+      "conv2", torch::nn::Conv1d(torch::nn::Conv1dOptions(cout, cout, options.kernel_size())
+                                     .padding(pad)
+                                     .bias(false)));
+  bn1_ = register_module("bn1", torch::nn::GroupNorm(torch::nn::GroupNormOptions(groups, cout)));
+  bn2_ = register_module("bn2", torch::nn::GroupNorm(torch::nn::GroupNormOptions(groups, cout)));
+  if (options.stride() != 1 || cin != cout) {
+    downsample_ = register_module(
+        "downsample",
+        torch::nn::Sequential(
+            torch::nn::Conv1d(
+                torch::nn::Conv1dOptions(cin, cout, 1).stride(options.stride()).bias(false)),
+            torch::nn::GroupNorm(torch::nn::GroupNormOptions(groups, cout))));
+  }
+}
+
+torch::Tensor Res1dImpl::forward(const torch::Tensor& x) {
+  auto out = bn1_(conv1_(x)).relu_();
+  out = bn2_(conv2_(out));
+  out += downsample_ ? downsample_->forward(x) : x;
+  if (options_.activation()) out.relu_();
+  return out;
+}
+
+}  // namespace jp::models

@@ -1,0 +1,47 @@
+// Res1d: the residual 1-D conv block of ActorNet (simpl-reference.md §2.1, from LaneGCN).
+#pragma once
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/modules/normalization.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+
+namespace jp::models {
+
+struct Res1dOptions {
+  Res1dOptions(int64_t in_channels, int64_t out_channels)
+      : in_channels_(in_channels), out_channels_(out_channels) {}
+  TORCH_ARG(int64_t, in_channels);
+  TORCH_ARG(int64_t, out_channels);
+  TORCH_ARG(int64_t, kernel_size) = 3;
+  TORCH_ARG(int64_t, stride) = 1;
+  TORCH_ARG(int64_t, num_groups) = 1;  // GroupNorm groups = gcd(ng, C); ActorNet uses ng = 1
+  TORCH_ARG(bool, activation) = true;  // final ReLU
+};
+
+// conv1 (k, stride s, no bias) -> bn1 = GroupNorm -> ReLU -> conv2 (k) -> bn2, plus the shortcut
+// (identity, or `downsample` = [Conv1d k=1 stride s, GroupNorm] when the shape changes), ReLU.
+// Children are registered in the reference order conv1, conv2, bn1, bn2, downsample.
+class Res1dImpl : public torch::nn::Module {
+ public:
+  explicit Res1dImpl(const Res1dOptions& options);
+
+  // x: [B, C_in, L] -> [B, C_out, floor((L - 1) / stride) + 1]
+  torch::Tensor forward(const torch::Tensor& x);
+
+  const Res1dOptions& options() const { return options_; }
+
+ private:
+  Res1dOptions options_;
+  torch::nn::Conv1d conv1_{nullptr};
+  torch::nn::Conv1d conv2_{nullptr};
+  torch::nn::GroupNorm bn1_{nullptr};
+  torch::nn::GroupNorm bn2_{nullptr};
+  torch::nn::Sequential downsample_{nullptr};  // null for the identity shortcut
+};
+TORCH_MODULE(Res1d);
+
+}  // namespace jp::models

@@ -1,0 +1,277 @@
+#include "jp/models/layers/sft_layer.h"
+
+#include <ATen/ATen.h>
+#include <torch/nn/modules/activation.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "jp/core/check.h"
+#include "jp/models/layers/sft_kernels.h"
+
+namespace jp::models {
+
+namespace {
+
+constexpr double kNormEps = 1e-5;
+// Pair rows per tile of the fused path: ~192 KiB of memory rows, so that the memory tile, the
+// edge-GEMM tile and the edge tile stay in a 1 MiB L2 together.
+constexpr int64_t kTileBytes = 192 * 1024;
+
+torch::nn::LayerNorm make_layer_norm(int64_t dim) {
+  return torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim}).eps(kNormEps));
+}
+
+const float* fptr(const torch::Tensor& t) { return t.data_ptr<float>(); }
+
+}  // namespace
+
+SftLayerImpl::SftLayerImpl(const SftLayerOptions& options) : options_(options) {
+  const int64_t dm = options.d_model();
+  const int64_t de = options.d_edge();
+  JP_CHECK(options.n_head() > 0 && dm % options.n_head() == 0, "SftLayer: d_model ", dm,
+           " not divisible by n_head ", options.n_head());
+  // Registration order = the reference state_dict order (simpl-reference §3).
+  memory_linear_ = torch::nn::Linear(dm + dm + de, dm);
+  memory_norm_ = make_layer_norm(dm);
+  proj_memory_ = register_module(
+      "proj_memory", torch::nn::Sequential(memory_linear_, memory_norm_, torch::nn::ReLU()));
+  if (options.update_edge()) {
+    edge_linear_ = torch::nn::Linear(dm, de);
+    edge_norm_ = make_layer_norm(de);
+    proj_edge_ = register_module(
+        "proj_edge", torch::nn::Sequential(edge_linear_, edge_norm_, torch::nn::ReLU()));
+    norm_edge_ = register_module("norm_edge", make_layer_norm(de));
+  }
+  multihead_attn_ = register_module(
+      "multihead_attn",
+      MultiheadAttention(
+          MultiheadAttentionOptions(dm, options.n_head()).dropout(options.dropout())));
+  linear1_ = register_module("linear1", torch::nn::Linear(dm, options.d_ffn()));
+  dropout_ = register_module("dropout", torch::nn::Dropout(options.dropout()));
+  linear2_ = register_module("linear2", torch::nn::Linear(options.d_ffn(), dm));
+  norm2_ = register_module("norm2", make_layer_norm(dm));
+  norm3_ = register_module("norm3", make_layer_norm(dm));
+  dropout2_ = register_module("dropout2", torch::nn::Dropout(options.dropout()));
+  dropout3_ = register_module("dropout3", torch::nn::Dropout(options.dropout()));
+}
+
+SftLayerOutput SftLayerImpl::forward(const torch::Tensor& node, const torch::Tensor& edge,
+                                     FusionPath path, SftRows rows) {
+  if (path == FusionPath::kReference) {
+    JP_CHECK(rows.receivers < 0 && rows.edge_receivers < 0,
+             "SftLayer: the reference path computes all receivers");
+    return forward_reference(node, edge);
+  }
+  return forward_factorized(node, edge, rows);
+}
+
+torch::Tensor SftLayerImpl::finish(const torch::Tensor& node_rows, const torch::Tensor& attn_out) {
+  auto x = norm2_(node_rows + dropout2_(attn_out));
+  auto ff = linear2_(dropout_(linear1_(x).relu()));
+  return norm3_(x + dropout3_(ff));
+}
+
+torch::Tensor SftLayerImpl::memory_reference(const torch::Tensor& node, const torch::Tensor& edge) {
+  const int64_t n = node.size(0);
+  const int64_t dm = node.size(1);
+  auto edge_sr = edge.transpose(0, 1);                    // [N(i), N(j), D_e], E[i, j]
+  auto src_x = node.unsqueeze(0).expand({n, n, dm});      // src_x[i, j] = node[j] (receiver)
+  auto tar_x = node.unsqueeze(1).expand({n, n, dm});      // tar_x[i, j] = node[i] (sender)
+  auto memory = proj_memory_->forward(torch::cat({edge_sr, src_x, tar_x}, /*dim=*/-1));
+  return memory.transpose(0, 1);                          // receiver-major view
+}
+
+SftLayerOutput SftLayerImpl::forward_reference(const torch::Tensor& node,
+                                               const torch::Tensor& edge) {
+  JP_CHECK(node.dim() == 2 && edge.dim() == 3 && edge.size(0) == node.size(0) &&
+               edge.size(1) == node.size(0),
+           "SftLayer: node [N, D] and edge [N, N, D_e] expected");
+  // Sender-major tensors exactly as in the reference: memory[i, j], E[i, j].
+  auto edge_sr = edge.transpose(0, 1);
+  auto memory = memory_reference(node, edge).transpose(0, 1);
+  SftLayerOutput out;
+  if (options_.update_edge()) {
+    out.edge = norm_edge_(edge_sr + proj_edge_->forward(memory)).transpose(0, 1);
+  } else {
+    out.edge = edge;
+  }
+  // query [1, N(batch j), D]; key = value = memory [S = N(i), batch = N(j), D].
+  auto attn = multihead_attn_(node.unsqueeze(0), memory, memory).squeeze(0);
+  out.node = finish(node, attn);
+  return out;
+}
+
+torch::Tensor SftLayerImpl::folded_query(const torch::Tensor& node_rows) {
+  const int64_t dm = options_.d_model();
+  const int64_t heads = options_.n_head();
+  const int64_t hd = dm / heads;
+  const int64_t rows = node_rows.size(0);
+  const auto& w = multihead_attn_->in_proj_weight;
+  const auto& b = multihead_attn_->in_proj_bias;
+  auto q = at::linear(node_rows, w.narrow(0, 0, dm), b.narrow(0, 0, dm)) /
+           std::sqrt(static_cast<double>(hd));                          // [R, D]
+  auto w_k = w.narrow(0, dm, dm).reshape({heads, hd, dm});              // [H, hd, D]
+  auto qk = at::bmm(q.view({rows, heads, hd}).transpose(0, 1), w_k);    // [H, R, D]
+  return qk.transpose(0, 1);                                            // [R, H, D]
+}
+
+torch::Tensor SftLayerImpl::attention_output(const torch::Tensor& agg,
+                                             const torch::Tensor& weight_sum) {
+  const int64_t dm = options_.d_model();
+  const int64_t heads = options_.n_head();
+  const int64_t hd = dm / heads;
+  const int64_t rows = agg.size(0);
+  const auto& w = multihead_attn_->in_proj_weight;
+  const auto& b = multihead_attn_->in_proj_bias;
+  auto w_v = w.narrow(0, 2 * dm, dm).reshape({heads, hd, dm});           // [H, hd, D]
+  auto o = at::bmm(agg.transpose(0, 1), w_v.transpose(1, 2));            // [H, R, hd]
+  auto b_v = b.narrow(0, 2 * dm, dm).view({heads, 1, hd});
+  // sum_i a_ij (W_v m + b_v) = W_v (sum_i a_ij m) + b_v sum_i a_ij; the weights sum to one
+  // unless dropout removed some of them.
+  o = weight_sum.defined() ? o + b_v * weight_sum.transpose(0, 1).unsqueeze(-1) : o + b_v;
+  return multihead_attn_->out_proj(o.transpose(0, 1).reshape({rows, dm}));
+}
+
+SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
+                                                const torch::Tensor& edge, SftRows rows) {
+  const int64_t n = node.size(0);
+  const int64_t dm = options_.d_model();
+  const int64_t de = options_.d_edge();
+  JP_CHECK(node.dim() == 2 && node.size(1) == dm, "SftLayer: node must be [N, ", dm, "]");
+  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
+  const int64_t edge_rows =
+      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
+  JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
+           "SftLayer: bad receiver rows ", recv_rows, "/", edge_rows, " for N = ", n);
+  JP_CHECK(edge.dim() == 3 && edge.size(0) >= recv_rows && edge.size(1) == n &&
+               edge.size(2) == de,
+           "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
+  auto node_rows = node.narrow(0, 0, recv_rows);
+  auto edge_rows_in = edge.narrow(0, 0, recv_rows);
+
+  // memory[j, i] = relu(LN(W_e E[j, i] + (W_s x_j + b) + W_t x_i)): the [N, N, 3D] concat of the
+  // reference is never built (design.md §4).
+  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
+  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [R, D]
+  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [N, D]
+  auto pre = at::matmul(edge_rows_in, w.narrow(1, 0, de).t()) + recv.unsqueeze(1) +
+             send.unsqueeze(0);                                                  // [R, N, D]
+  auto memory = memory_norm_(pre).relu();
+
+  SftLayerOutput out;
+  if (options_.update_edge()) {
+    auto e_in = edge.narrow(0, 0, edge_rows);
+    out.edge = norm_edge_(e_in + proj_edge_->forward(memory.narrow(0, 0, edge_rows)));
+  } else {
+    out.edge = edge;
+  }
+
+  // Folded attention: score_ijh = (W_k,h^T q_jh) . m_ij (+ q_jh . b_k,h, constant over i).
+  auto qk = folded_query(node_rows);                              // [R, H, D]
+  auto attn = at::bmm(qk, memory.transpose(1, 2)).softmax(-1);    // [R, H, N]
+  torch::Tensor weight_sum;
+  const double p = multihead_attn_->options().dropout();
+  if (is_training() && p > 0.0) {
+    attn = torch::dropout(attn, p, /*train=*/true);  // same per-weight dropout as the reference
+    weight_sum = attn.sum(-1);                       // [R, H]
+  }
+  auto agg = at::bmm(attn, memory);                               // [R, H, D]
+  out.node = finish(node_rows, attention_output(agg, weight_sum));
+  return out;
+}
+
+bool SftLayerImpl::fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const {
+  const bool need_grad = torch::GradMode::is_enabled() &&
+                         (node.requires_grad() || edge.requires_grad() ||
+                          memory_linear_->weight.requires_grad());
+  return !need_grad && !is_training() && node.device().is_cpu() && edge.device().is_cpu() &&
+         node.scalar_type() == torch::kFloat && edge.scalar_type() == torch::kFloat &&
+         memory_linear_->weight.device().is_cpu() &&
+         memory_linear_->weight.scalar_type() == torch::kFloat &&
+         options_.d_model() % 16 == 0 && options_.d_edge() % 16 == 0 &&
+         options_.d_model() <= 1024 && options_.d_edge() <= 1024;
+}
+
+torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
+                                                  SftRows rows, int64_t tile_rows,
+                                                  const EdgeEmbedding* embed) {
+  JP_CHECK(fused_applicable(node, edge),
+           "SftLayer::forward_fused_inplace: needs eval mode, no grad, CPU float32");
+  torch::NoGradGuard no_grad;
+  const int64_t n = node.size(0);
+  const int64_t dm = options_.d_model();
+  const int64_t de = options_.d_edge();
+  const int64_t heads = options_.n_head();
+  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
+  const int64_t edge_rows =
+      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
+  JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
+           "SftLayer: bad receiver rows");
+  JP_CHECK(edge.is_contiguous() && edge.dim() == 3 && edge.size(0) == n && edge.size(1) == n &&
+               edge.size(2) == de,
+           "SftLayer: fused path needs a contiguous [N, N, D_e] edge");
+  const auto node_c = node.contiguous();
+  if (embed != nullptr) {
+    JP_CHECK(embed->rpe.is_contiguous() && embed->rpe.size(0) == n && embed->rpe.size(1) == n &&
+                 embed->weight.size(0) == de,
+             "SftLayer: bad edge embedding inputs");
+  }
+  const int64_t channels = embed != nullptr ? embed->rpe.size(2) : 0;
+  const torch::Tensor embed_wt =
+      embed != nullptr ? embed->weight.t().contiguous() : torch::Tensor();  // [C, D_e]
+
+  // Per-token terms, O(N D^2).
+  const auto& w = memory_linear_->weight;
+  const auto w_e_t = w.narrow(1, 0, de).t().contiguous();  // [D_e, D]
+  const auto recv =
+      at::linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
+          .contiguous();                                                          // [R, D]
+  const auto send = at::matmul(node_c, w.narrow(1, de + dm, dm).t()).contiguous();  // [N, D]
+  const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();      // [R, H, D]
+  const torch::Tensor w_pe_t =
+      options_.update_edge() ? edge_linear_->weight.t().contiguous() : torch::Tensor();  // [D, D_e]
+
+  int64_t tile = tile_rows > 0 ? tile_rows : std::max<int64_t>(1, kTileBytes / (n * dm * 4));
+  tile = std::min(tile, recv_rows);
+  auto opts = node.options();
+  auto mem_buf = torch::empty({tile * n, dm}, opts);
+  auto g_buf = edge_rows > 0 ? torch::empty({tile * n, de}, opts) : torch::Tensor();
+  auto score_buf = torch::empty({tile, heads, n}, opts);
+  auto prob_buf = torch::empty({tile, heads, n}, opts);
+  auto agg = torch::empty({recv_rows, heads, dm}, opts);
+  const float eps = static_cast<float>(kNormEps);
+
+  for (int64_t j0 = 0; j0 < recv_rows; j0 += tile) {
+    const int64_t rt = std::min(tile, recv_rows - j0);
+    auto e_tile = edge.narrow(0, j0, rt).view({rt * n, de});
+    if (embed != nullptr) {
+      kernels::rpe_embed_rows(fptr(embed->rpe) + j0 * n * channels, fptr(embed_wt),
+                              fptr(embed->bias), fptr(embed->gamma), fptr(embed->beta),
+                              e_tile.data_ptr<float>(), rt * n, channels, de, eps);
+    }
+    auto mem = mem_buf.narrow(0, 0, rt * n);
+    at::mm_out(mem, e_tile, w_e_t);
+    kernels::memory_rows(mem.data_ptr<float>(), fptr(recv) + j0 * dm, fptr(send),
+                         fptr(memory_norm_->weight), fptr(memory_norm_->bias), rt, n, dm, eps);
+    auto mem3 = mem.view({rt, n, dm});
+    auto scores = score_buf.narrow(0, 0, rt);
+    auto probs = prob_buf.narrow(0, 0, rt);
+    at::bmm_out(scores, qk.narrow(0, j0, rt), mem3.transpose(1, 2));
+    at::_softmax_out(probs, scores, /*dim=*/-1, /*half_to_float=*/false);
+    auto agg_rows = agg.narrow(0, j0, rt);
+    at::bmm_out(agg_rows, probs, mem3);
+    const int64_t ge = std::clamp<int64_t>(edge_rows - j0, 0, rt);
+    if (ge > 0) {
+      auto g = g_buf.narrow(0, 0, ge * n);
+      at::mm_out(g, mem.narrow(0, 0, ge * n), w_pe_t);
+      kernels::edge_update_rows(fptr(g), fptr(edge_linear_->bias), fptr(edge_norm_->weight),
+                                fptr(edge_norm_->bias), e_tile.data_ptr<float>(),
+                                fptr(norm_edge_->weight), fptr(norm_edge_->bias), ge * n, de,
+                                eps);
+    }
+  }
+  return finish(node_c.narrow(0, 0, recv_rows), attention_output(agg, torch::Tensor()));
+}
+
+}  // namespace jp::models

@@ -1,0 +1,113 @@
+// SftLayer: one layer of SIMPL's Symmetric Fusion Transformer (simpl-reference.md §2.5).
+//
+// Edge layout (all paths, in and out): receiver-major, edge[j][i] = the reference's E[i, j], the
+// description of sender i in receiver j's frame. With this layout the attention of receiver j
+// reduces over a contiguous [N, D] block.
+#pragma once
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/dropout.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/modules/normalization.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+
+#include "jp/models/layers/multihead_attention.h"
+#include "jp/models/simpl_options.h"
+
+namespace jp::models {
+
+struct SftLayerOptions {
+  SftLayerOptions(int64_t d_model, int64_t d_edge) : d_model_(d_model), d_edge_(d_edge) {}
+  TORCH_ARG(int64_t, d_model);
+  TORCH_ARG(int64_t, d_edge);
+  TORCH_ARG(int64_t, d_ffn) = 256;  // SymmetricFusionTransformer passes 2 * d_model (§2.6)
+  TORCH_ARG(int64_t, n_head) = 8;
+  TORCH_ARG(double, dropout) = 0.1;
+  TORCH_ARG(bool, update_edge) = true;
+};
+
+// Which receivers a call must produce (exact savings when later stages need fewer, e.g. the last
+// layer only feeds the actors to the decoder). -1 means all N.
+struct SftRows {
+  int64_t receivers = -1;       // node outputs for receivers j < receivers
+  int64_t edge_receivers = -1;  // updated edges for rows j < edge_receivers (<= receivers)
+};
+
+struct SftLayerOutput {
+  torch::Tensor node;  // [R, D] f32, receivers 0..R-1
+  torch::Tensor edge;  // [R_e, N, D_e] f32 receiver-major (the input edge if !update_edge)
+};
+
+// Inputs of the fused RPE embedding (proj_rpe_scene = Linear -> LN -> ReLU), so that the first
+// layer can build its edge tile in cache instead of reading a precomputed N x N x D tensor.
+struct EdgeEmbedding {
+  torch::Tensor rpe;     // [N(j), N(i), C] f32 contiguous receiver-major (rpe.permute(2, 1, 0))
+  torch::Tensor weight;  // [D_e, C] Linear weight
+  torch::Tensor bias;    // [D_e]
+  torch::Tensor gamma;   // [D_e] LayerNorm weight
+  torch::Tensor beta;    // [D_e] LayerNorm bias
+};
+
+class SftLayerImpl : public torch::nn::Module {
+ public:
+  explicit SftLayerImpl(const SftLayerOptions& options);
+
+  // node: [N, D]; edge: [N, N, D_e] receiver-major. kFused falls back to kFactorized (it never
+  // modifies `edge` here; FusionNet calls forward_fused_inplace directly).
+  SftLayerOutput forward(const torch::Tensor& node, const torch::Tensor& edge,
+                         FusionPath path = FusionPath::kFactorized, SftRows rows = {});
+
+  // The literal reference: concat memory, nn.MultiheadAttention maths. All receivers.
+  SftLayerOutput forward_reference(const torch::Tensor& node, const torch::Tensor& edge);
+  // Split memory projection + folded K/V attention (design.md §4); autograd-safe.
+  SftLayerOutput forward_factorized(const torch::Tensor& node, const torch::Tensor& edge,
+                                    SftRows rows = {});
+  // Inference only (no grad, eval, CPU f32, contiguous inputs, D % 16 == 0): processes receiver
+  // rows in tiles of `tile_rows` through GEMM -> memory LN/ReLU -> attention -> edge GEMM ->
+  // edge LN, overwriting `edge` rows j < rows.edge_receivers with the updated edge. With `embed`,
+  // the rows of `edge` are first computed from the RPE (edge is then only an output buffer).
+  // Returns the node outputs [R, D].
+  torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
+                                      SftRows rows, int64_t tile_rows,
+                                      const EdgeEmbedding* embed = nullptr);
+  // True when forward_fused_inplace may be used for these inputs in the current mode.
+  bool fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
+
+  // The pair memory relu(LN(W [E ; x_j ; x_i] + b)) by the reference formula, receiver-major
+  // [N(j), N(i), D]; for tests against the reference's intermediates.
+  torch::Tensor memory_reference(const torch::Tensor& node, const torch::Tensor& edge);
+
+  const SftLayerOptions& options() const { return options_; }
+
+ private:
+  // FFN block and norms, shared by all paths: x = norm2(node + drop2(attn)); norm3(x + ffn(x)).
+  torch::Tensor finish(const torch::Tensor& node_rows, const torch::Tensor& attn_out);
+  // Head-folded query: qk[j, h, :] = W_k,h^T q_jh / sqrt(hd) (the q . b_k term is constant over
+  // senders and cancels in the softmax). [R, H, D].
+  torch::Tensor folded_query(const torch::Tensor& node_rows);
+  // o_jh = W_v,h agg_jh + b_v,h * weight_sum_jh, then out_proj; agg [R, H, D] -> [R, D].
+  torch::Tensor attention_output(const torch::Tensor& agg, const torch::Tensor& weight_sum);
+
+  SftLayerOptions options_;
+  torch::nn::Sequential proj_memory_{nullptr};
+  torch::nn::Linear memory_linear_{nullptr};    // proj_memory.0: [D, D_e + 2D], cols [E | x_j | x_i]
+  torch::nn::LayerNorm memory_norm_{nullptr};   // proj_memory.1
+  torch::nn::Sequential proj_edge_{nullptr};    // only with update_edge
+  torch::nn::Linear edge_linear_{nullptr};      // proj_edge.0
+  torch::nn::LayerNorm edge_norm_{nullptr};     // proj_edge.1
+  torch::nn::LayerNorm norm_edge_{nullptr};
+  MultiheadAttention multihead_attn_{nullptr};
+  torch::nn::Linear linear1_{nullptr};
+  torch::nn::Dropout dropout_{nullptr};
+  torch::nn::Linear linear2_{nullptr};
+  torch::nn::LayerNorm norm2_{nullptr};
+  torch::nn::LayerNorm norm3_{nullptr};
+  torch::nn::Dropout dropout2_{nullptr};
+  torch::nn::Dropout dropout3_{nullptr};
+};
+TORCH_MODULE(SftLayer);
+
+}  // namespace jp::models

@@ -1,0 +1,57 @@
+#include "jp/models/simpl/actor_net.h"
+
+#include <ATen/ATen.h>
+#include <torch/nn/modules/container/sequential.h>
+
+#include "jp/core/check.h"
+
+namespace jp::models {
+
+ActorNetImpl::ActorNetImpl(const ActorNetOptions& options) : options_(options) {
+  groups = register_module("groups", torch::nn::ModuleList());
+  lateral = register_module("lateral", torch::nn::ModuleList());
+  std::vector<int64_t> widths;
+  for (int64_t s = 0; s < options.n_fpn_scale(); ++s) widths.push_back(int64_t{1} << (5 + s));
+  int64_t in = options.in_channels();
+  for (size_t s = 0; s < widths.size(); ++s) {
+    const int64_t stride = s == 0 ? 1 : 2;
+    Res1d first(Res1dOptions(in, widths[s]).stride(stride));
+    Res1d second(Res1dOptions(widths[s], widths[s]));
+    groups->push_back(torch::nn::Sequential(first, second));
+    blocks_.push_back({first, second});
+    in = widths[s];
+  }
+  for (int64_t width : widths) {
+    Conv1dBlock block(Conv1dBlockOptions(width, options.hidden_size()));
+    lateral->push_back(block);
+    laterals_.push_back(block);
+  }
+  output = register_module(
+      "output", Res1d(Res1dOptions(options.hidden_size(), options.hidden_size())));
+}
+
+torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
+  JP_CHECK(actors.dim() == 3 && actors.size(1) == options_.in_channels(),
+           "ActorNet: actors must be [N_a, ", options_.in_channels(), ", L], got ",
+           actors.sizes());
+  std::vector<torch::Tensor> scales;
+  auto out = actors;
+  for (auto& group : blocks_) {
+    for (auto& block : group) out = block(out);
+    scales.push_back(out);
+  }
+  out = laterals_.back()(scales.back());
+  for (int64_t s = static_cast<int64_t>(scales.size()) - 2; s >= 0; --s) {
+    // F.interpolate(scale_factor=2, mode='linear', align_corners=False): the output length is
+    // exactly twice the input, so the size-derived scale 0.5 equals the reference's.
+    const int64_t target = scales[static_cast<size_t>(s)].size(2);
+    JP_CHECK(target == 2 * out.size(2), "ActorNet: FPN length mismatch (", target, " vs 2 x ",
+             out.size(2), "); the history length must be divisible by 2^(n_fpn_scale-1)");
+    out = at::upsample_linear1d(out, {target}, /*align_corners=*/false);
+    out += laterals_[static_cast<size_t>(s)](scales[static_cast<size_t>(s)]);
+  }
+  out = output(out);
+  return out.select(2, out.size(2) - 1);  // last time step, [N_a, hidden]
+}
+
+}  // namespace jp::models

@@ -1,0 +1,42 @@
+// ActorNet (simpl-reference.md §2.2): Res1d groups at 4 scales, FPN with k=3 laterals and linear
+// x2 upsampling (align_corners=False), an output Res1d, and the last time step.
+#pragma once
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/modulelist.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "jp/models/layers/conv1d_block.h"
+#include "jp/models/layers/res1d.h"
+#include "jp/scene/feature_layout.h"
+
+namespace jp::models {
+
+struct ActorNetOptions {
+  TORCH_ARG(int64_t, in_channels) = scene::kActorChannels;
+  TORCH_ARG(int64_t, hidden_size) = 128;  // d_actor
+  TORCH_ARG(int64_t, n_fpn_scale) = 4;    // group widths 2^(5+s)
+};
+
+class ActorNetImpl : public torch::nn::Module {
+ public:
+  explicit ActorNetImpl(const ActorNetOptions& options);
+
+  // actors [N_a, C, L] (L divisible by 2^(n_fpn_scale-1)) -> [N_a, hidden_size]
+  torch::Tensor forward(const torch::Tensor& actors);
+
+  torch::nn::ModuleList groups{nullptr};   // groups.<s> = Sequential(Res1d, Res1d)
+  torch::nn::ModuleList lateral{nullptr};  // lateral.<s> = Conv1dBlock(C_s -> hidden)
+  Res1d output{nullptr};
+
+ private:
+  ActorNetOptions options_;
+  std::vector<std::vector<Res1d>> blocks_;  // typed handles of groups
+  std::vector<Conv1dBlock> laterals_;
+};
+TORCH_MODULE(ActorNet);
+
+}  // namespace jp::models

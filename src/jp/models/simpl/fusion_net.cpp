@@ -1,0 +1,123 @@
+#include "jp/models/simpl/fusion_net.h"
+
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/modules/normalization.h>
+
+#include "jp/core/check.h"
+#include "jp/models/layers/mlp.h"
+
+namespace jp::models {
+
+SymmetricFusionTransformerImpl::SymmetricFusionTransformerImpl(const SimplOptions& options) {
+  fusion_ = register_module("fusion", torch::nn::ModuleList());
+  for (int64_t idx = 0; idx < options.n_scene_layer(); ++idx) {
+    const bool update_edge = idx + 1 < options.n_scene_layer() && options.update_edge();
+    SftLayer layer(SftLayerOptions(options.d_embed(), options.d_rpe())
+                       .d_ffn(2 * options.d_embed())
+                       .n_head(options.n_scene_head())
+                       .dropout(options.dropout())
+                       .update_edge(update_edge));
+    fusion_->push_back(layer);
+    layers_.push_back(layer);
+  }
+}
+
+FusionNetImpl::FusionNetImpl(const SimplOptions& options)
+    : options_(options), path_(options.fusion_path()) {
+  proj_actor = register_module("proj_actor", make_mlp({options.d_actor(), options.d_embed()}));
+  proj_lane = register_module("proj_lane", make_mlp({options.d_lane(), options.d_embed()}));
+  proj_rpe_scene =
+      register_module("proj_rpe_scene", make_mlp({options.rpe_channels(), options.d_rpe()}));
+  fuse_scene = register_module("fuse_scene", SymmetricFusionTransformer(options));
+}
+
+torch::Tensor FusionNetImpl::embed_rpe(const torch::Tensor& rpe) {
+  // The reference embeds rpe.permute(1, 2, 0) (E[i, j] from rpe[:, i, j]); receiver-major is the
+  // transpose, i.e. rpe.permute(2, 1, 0).
+  return proj_rpe_scene->forward(rpe.permute({2, 1, 0}));
+}
+
+torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,
+                                               const torch::Tensor& rpe, int64_t num_actors,
+                                               bool need_lanes) {
+  const int64_t n = tokens.size(0);
+  JP_CHECK(rpe.dim() == 3 && rpe.size(0) == options_.rpe_channels() && rpe.size(1) == n &&
+               rpe.size(2) == n,
+           "FusionNet: rpe must be [", options_.rpe_channels(), ", ", n, ", ", n, "], got ",
+           rpe.sizes());
+  const int64_t layers = fuse_scene->num_layers();
+  const bool trim = !need_lanes && path_ != FusionPath::kReference && num_actors < n;
+  // Rows needed per layer when only the actors leave the last layer: the last layer computes
+  // actor receivers only, so the layer before it needs updated edges for actor rows only.
+  auto rows_for = [&](int64_t idx) {
+    SftRows rows;
+    if (!trim) return rows;
+    if (idx == layers - 1) rows.receivers = num_actors;
+    if (idx == layers - 2) rows.edge_receivers = num_actors;
+    return rows;
+  };
+
+  auto& first = fuse_scene->layer(0);
+  if (path_ == FusionPath::kFused && first->fused_applicable(tokens, rpe)) {
+    // In-cache tiles; the edge buffer is built by the first layer and updated in place.
+    torch::NoGradGuard no_grad;
+    auto* lin = proj_rpe_scene[0]->as<torch::nn::Linear>();
+    auto* ln = proj_rpe_scene[1]->as<torch::nn::LayerNorm>();
+    const EdgeEmbedding embed{rpe.permute({2, 1, 0}).contiguous(), lin->weight, lin->bias,
+                              ln->weight, ln->bias};
+    auto edge = torch::empty({n, n, options_.d_rpe()}, tokens.options());
+    auto x = tokens.contiguous();
+    for (int64_t idx = 0; idx < layers; ++idx) {
+      x = fuse_scene->layer(idx)->forward_fused_inplace(x, edge, rows_for(idx),
+                                                        options_.fusion_tile_rows(),
+                                                        idx == 0 ? &embed : nullptr);
+    }
+    return x;
+  }
+
+  auto edge = embed_rpe(rpe);
+  auto x = tokens;
+  const FusionPath path = path_ == FusionPath::kReference ? path_ : FusionPath::kFactorized;
+  for (int64_t idx = 0; idx < layers; ++idx) {
+    auto out = fuse_scene->layer(idx)->forward(x, edge, path, rows_for(idx));
+    x = out.node;
+    edge = out.edge;
+  }
+  return x;
+}
+
+FusionOutput FusionNetImpl::forward(const torch::Tensor& actors, const torch::Tensor& lanes,
+                                    const std::vector<torch::Tensor>& rpe,
+                                    const std::vector<int64_t>& num_actors,
+                                    const std::vector<int64_t>& num_lanes, bool need_lanes) {
+  JP_CHECK(rpe.size() == num_actors.size() && rpe.size() == num_lanes.size(),
+           "FusionNet: per-scene rpe/num_actors/num_lanes differ in length");
+  auto actor_tokens = proj_actor->forward(actors);
+  auto lane_tokens = proj_lane->forward(lanes);
+  std::vector<torch::Tensor> actors_out;
+  std::vector<torch::Tensor> lanes_out;
+  int64_t actor_offset = 0;
+  int64_t lane_offset = 0;
+  for (size_t b = 0; b < rpe.size(); ++b) {
+    const int64_t na = num_actors[b];
+    const int64_t nl = num_lanes[b];
+    JP_CHECK(na >= 1, "FusionNet: scene ", b, " has no actors");
+    auto tokens = torch::cat({actor_tokens.narrow(0, actor_offset, na),
+                              lane_tokens.narrow(0, lane_offset, nl)},
+                             0);
+    auto out = fuse_scene_tokens(tokens, rpe[b], na, need_lanes);
+    actors_out.push_back(out.narrow(0, 0, na));
+    if (need_lanes) lanes_out.push_back(out.narrow(0, na, nl));
+    actor_offset += na;
+    lane_offset += nl;
+  }
+  JP_CHECK(actor_offset == actors.size(0) && lane_offset == lanes.size(0),
+           "FusionNet: num_actors/num_lanes do not add up to the token rows (", actor_offset, "/",
+           actors.size(0), ", ", lane_offset, "/", lanes.size(0), ")");
+  FusionOutput result;
+  result.actors = actors_out.size() == 1 ? actors_out[0] : torch::cat(actors_out, 0);
+  if (need_lanes) result.lanes = lanes_out.size() == 1 ? lanes_out[0] : torch::cat(lanes_out, 0);
+  return result;
+}
+
+}  // namespace jp::models

@@ -1,0 +1,3 @@
+jp_add_test(checkpoint_test SOURCES checkpoint_test.cpp DEPS jp::train LABELS unit TORCH)
+jp_add_test(checkpoint_golden_test SOURCES checkpoint_golden_test.cpp DEPS jp::train
+            LABELS data TORCH)
