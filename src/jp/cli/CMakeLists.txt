@@ -2,7 +2,14 @@ add_executable(jointpred
   main.cpp
   commands/inspect.cpp
   commands/parquet_cat.cpp
-  commands/parquet_meta.cpp)
+  commands/parquet_meta.cpp
+  commands/synth.cpp
+  commands/demo.cpp)
 target_include_directories(jointpred PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(jointpred PRIVATE jp::core jp::io jp::av2 CLI11::CLI11 nlohmann_json::nlohmann_json jp_warnings)
+target_link_libraries(jointpred PRIVATE jp::core jp::io jp::av2 jp::synth CLI11::CLI11 nlohmann_json::nlohmann_json jp_warnings)
 set_target_properties(jointpred PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+if(JP_WITH_TORCH)
+  target_sources(jointpred PRIVATE commands/preprocess.cpp)
+  target_link_libraries(jointpred PRIVATE jp::data)
+  target_compile_definitions(jointpred PRIVATE JP_WITH_TORCH=1)
+endif()

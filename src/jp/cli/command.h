@@ -25,5 +25,8 @@ class CommandError : public std::runtime_error {
 Command add_inspect_command(CLI::App& root);
 Command add_parquet_cat_command(CLI::App& root);
 Command add_parquet_meta_command(CLI::App& root);
+Command add_synth_command(CLI::App& root);
+Command add_demo_command(CLI::App& root);
+Command add_preprocess_command(CLI::App& root);  // only with JP_WITH_TORCH
 
 }  // namespace jp::cli

@@ -20,6 +20,11 @@ int main(int argc, char** argv) {
       jp::cli::add_inspect_command(root),
       jp::cli::add_parquet_cat_command(root),
       jp::cli::add_parquet_meta_command(root),
+      jp::cli::add_synth_command(root),
+      jp::cli::add_demo_command(root),
+#ifdef JP_WITH_TORCH
+      jp::cli::add_preprocess_command(root),
+#endif
   };
 
   try {

@@ -1,0 +1,204 @@
+// `jointpred preprocess --data DIR --out CACHE [--threads N]`: the SIMPL preprocessing of a whole
+// AV2 tree into the scene cache (data/scene_cache.h), in parallel (each worker thread does whole
+// scenarios), with a progress bar and a summary; broken scenarios are skipped with the reason.
+// `jointpred preprocess --data DIR --export-pt OUT_DIR`: one <id>.pt (golden key layout, torch
+// zip format) and <id>.json per scenario instead.
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "jp/av2/dataset.h"
+#include "jp/cli/command.h"
+#include "jp/core/log.h"
+#include "jp/core/progress.h"
+#include "jp/data/pt_export.h"
+#include "jp/data/scene_cache.h"
+#include "jp/scene/simpl_scene.h"
+
+namespace jp::cli {
+
+namespace {
+
+struct PreprocessOptions {
+  std::string data;             // AV2 tree, split folder or scenario folder
+  std::string out;              // cache folder (exclusive with export_pt)
+  std::string export_pt;        // folder for <id>.pt / <id>.json
+  std::string checkpoint;       // model outputs in the export (needs the models module)
+  int threads = 0;              // 0: hardware concurrency
+  int scenes_per_shard = 256;   // cache shard size
+  bool fix_far_filter = false;  // SceneOptions::far_filter_observed_steps_only (quirk 8B.2)
+  std::string degenerate_lanes = "fallback";  // DegenerateLanePolicy
+  std::string future_mode = "auto";           // FutureMode
+};
+
+struct Skip {
+  std::string what;    // scenario id or folder
+  std::string reason;  // one line
+};
+
+int run_preprocess(const PreprocessOptions& options) {
+  if (options.out.empty() == options.export_pt.empty()) {
+    throw CommandError("preprocess: give exactly one of --out CACHE and --export-pt OUT_DIR");
+  }
+  if (!options.checkpoint.empty()) {
+    if (options.export_pt.empty()) throw CommandError("preprocess: --checkpoint needs --export-pt");
+    // TODO(models): run the SIMPL model (src/jp/models) on each scene and add out_cls, out_reg,
+    // out_vel and out_param to the export once that module exists.
+    throw CommandError(
+        "preprocess: --checkpoint (model outputs) is not available in this build: "
+        "the SIMPL model module (src/jp/models) is not part of it yet");
+  }
+  scene::SceneOptions scene_options;
+  scene_options.far_filter_observed_steps_only = options.fix_far_filter;
+  scene_options.degenerate_lane_policy = options.degenerate_lanes == "error"
+                                             ? scene::DegenerateLanePolicy::kError
+                                             : scene::DegenerateLanePolicy::kFallback;
+  scene_options.future_mode = options.future_mode == "with_future" ? scene::FutureMode::kWithFuture
+                              : options.future_mode == "no_future" ? scene::FutureMode::kNoFuture
+                                                                   : scene::FutureMode::kAuto;
+  if (Status status = scene_options.validate(); !status) throw CommandError(status.message());
+
+  const auto start = std::chrono::steady_clock::now();
+  auto index = av2::discover_dataset(options.data);
+  if (!index) throw CommandError(index.error());
+  const std::vector<av2::ScenarioFiles>& scenarios = index->scenarios;
+  const int64_t total = static_cast<int64_t>(scenarios.size());
+  std::vector<Skip> skipped;
+  for (const auto& s : index->skipped) skipped.push_back({s.path.string(), s.error});
+
+  std::unique_ptr<data::CacheWriter> writer;
+  if (!options.out.empty()) {
+    auto created =
+        data::CacheWriter::create(options.out, scene_options, total, options.scenes_per_shard);
+    if (!created) throw CommandError(created.error());
+    writer = std::move(created).value();
+  } else {
+    std::error_code ec;
+    std::filesystem::create_directories(options.export_pt, ec);
+    if (ec) throw CommandError(options.export_pt + ": cannot create (" + ec.message() + ")");
+  }
+
+  const int num_threads = static_cast<int>(std::max<int64_t>(
+      1, std::min<int64_t>(options.threads > 0 ? options.threads
+                                               : std::max(1u, std::thread::hardware_concurrency()),
+                           std::max<int64_t>(total, 1))));
+  log::info("preprocess: {} scenarios from {} with {} threads ({})", total, options.data,
+            num_threads, scene_options.to_string());
+
+  std::atomic<int64_t> next{0};
+  std::atomic<int64_t> done_ok{0};
+  std::atomic<int64_t> actors{0};
+  std::atomic<int64_t> lanes{0};
+  std::mutex mutex;  // skipped, fatal
+  std::string fatal;
+  Progress progress("preprocess", total);
+  const auto worker = [&] {
+    for (int64_t i = next++; i < total; i = next++) {
+      const av2::ScenarioFiles& files = scenarios[i];
+      std::string reason;
+      auto loaded = av2::load_scenario(files);
+      if (!loaded) {
+        reason = loaded.error();
+      } else {
+        auto scene = scene::build_simpl_scene(loaded->scenario, loaded->map, scene_options);
+        if (!scene) {
+          reason = scene.error();
+        } else {
+          actors += scene->num_actors;
+          lanes += scene->num_lanes;
+          Status status = writer ? writer->add(i, data::encode_cache_record(*scene))
+                                 : data::export_scene_files(*scene, options.export_pt);
+          if (!status) {
+            // An output failure (disk full, permissions) is fatal, not a scenario skip.
+            std::lock_guard<std::mutex> lock(mutex);
+            if (fatal.empty()) fatal = status.message();
+            next = total;
+          } else {
+            ++done_ok;
+          }
+        }
+      }
+      if (!reason.empty()) {
+        log::warn("skipping {}: {}", files.scenario_id, reason);
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          skipped.push_back({files.scenario_id, reason});
+        }
+        if (writer) {
+          if (Status status = writer->skip(i, files.scenario_id, reason); !status) {
+            std::lock_guard<std::mutex> lock(mutex);
+            if (fatal.empty()) fatal = status.message();
+            next = total;
+          }
+        }
+      }
+      progress.advance();
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(num_threads);
+  for (int t = 0; t < num_threads; ++t) pool.emplace_back(worker);
+  for (auto& thread : pool) thread.join();
+  progress.finish();
+  if (!fatal.empty()) throw CommandError(fatal);
+  if (writer) {
+    if (Status status = writer->finish(); !status) throw CommandError(status.message());
+  }
+
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const int64_t ok = done_ok.load();
+  std::printf(
+      "preprocessed %ld of %ld scenarios in %.2f s (%.2f ms per scenario per thread, %d "
+      "threads): %ld actors, %ld lane tokens -> %s\n",
+      static_cast<long>(ok), static_cast<long>(total), seconds,
+      ok > 0 ? 1e3 * seconds * num_threads / static_cast<double>(ok) : 0.0, num_threads,
+      static_cast<long>(actors.load()), static_cast<long>(lanes.load()),
+      (writer ? options.out : options.export_pt).c_str());
+  if (!skipped.empty()) {
+    std::printf("skipped %zu:\n", skipped.size());
+    for (const auto& s : skipped) std::printf("  %s: %s\n", s.what.c_str(), s.reason.c_str());
+  }
+  return ok > 0 || total == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+Command add_preprocess_command(CLI::App& root) {
+  auto options = std::make_shared<PreprocessOptions>();
+  Command command;
+  command.app = root.add_subcommand(
+      "preprocess", "SIMPL preprocessing of an AV2 tree into a scene cache (or .pt exports)");
+  command.app->add_option("--data", options->data, "AV2 tree, split folder or scenario folder")
+      ->required();
+  command.app->add_option("--out", options->out, "scene cache folder to write");
+  command.app->add_option("--export-pt", options->export_pt,
+                          "write <id>.pt (golden tensor layout) and <id>.json per scenario here");
+  command.app->add_option("--checkpoint", options->checkpoint,
+                          "with --export-pt: add model outputs (not available in this build)");
+  command.app->add_option("--threads", options->threads, "worker threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  command.app->add_option("--shard-size", options->scenes_per_shard, "scenarios per cache shard")
+      ->check(CLI::PositiveNumber);
+  command.app->add_flag("--fix-far-filter", options->fix_far_filter,
+                        "far-from-map test on observed steps only (fixes reference quirk 8B.2)");
+  command.app
+      ->add_option("--degenerate-lanes", options->degenerate_lanes,
+                   "lane pieces with p10 == p0: fallback direction or error")
+      ->check(CLI::IsMember({"fallback", "error"}));
+  command.app
+      ->add_option("--future", options->future_mode,
+                   "time axis: auto (test split iff no future states), with_future, "
+                   "no_future")
+      ->check(CLI::IsMember({"auto", "with_future", "no_future"}));
+  command.run = [options] { return run_preprocess(*options); };
+  return command;
+}
+
+}  // namespace jp::cli
