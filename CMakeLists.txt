@@ -20,6 +20,13 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(JpHelpers)
 include(JpDependencies)
 
+if(JP_FUZZ)
+  # Instrument all project code (not only the fuzz entry points) so libFuzzer gets coverage
+  # guidance inside the libraries.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 enable_testing()
 add_subdirectory(src/jp)
 if(JP_BUILD_TESTS)

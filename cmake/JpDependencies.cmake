@@ -22,4 +22,12 @@ if(JP_WITH_TORCH)
   # TORCH_CXX_FLAGS carries the ABI define of the LibTorch build.
   separate_arguments(_jp_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
   target_compile_options(jp_torch INTERFACE ${_jp_torch_flags})
+
+  # One precompiled <torch/torch.h> shared by every torch target (REUSE_FROM): a torch PCH
+  # costs about a minute and a gigabyte per target, which dominated the CI build when each
+  # test had its own. All users compile position-independent so the PCH stays valid.
+  add_library(jp_torch_pch OBJECT ${PROJECT_SOURCE_DIR}/cmake/torch_pch.cpp)
+  target_link_libraries(jp_torch_pch PRIVATE jp_torch jp_warnings)
+  set_target_properties(jp_torch_pch PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_precompile_headers(jp_torch_pch PRIVATE <torch/torch.h>)
 endif()

@@ -1,14 +1,14 @@
 # jp_warnings: the project's warning flags, linked PRIVATE into every target.
 add_library(jp_warnings INTERFACE)
 target_compile_options(jp_warnings INTERFACE
-  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-unused-parameter>)
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-unused-parameter -Winvalid-pch>)
 if(JP_WERROR)
   target_compile_options(jp_warnings INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
 endif()
 
 # jp_add_library(<stage> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TORCH])
 # One library per pipeline stage: target jp_<stage>, alias jp::<stage>, sources under src/jp/<stage>.
-# TORCH links LibTorch publicly and gives the target a precompiled torch header.
+# TORCH links LibTorch publicly and gives the target the shared precompiled torch header.
 function(jp_add_library stage)
   cmake_parse_arguments(ARG "TORCH" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   set(target jp_${stage})
@@ -19,7 +19,7 @@ function(jp_add_library stage)
   set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   if(ARG_TORCH)
     target_link_libraries(${target} PUBLIC jp_torch)
-    target_precompile_headers(${target} PRIVATE <torch/torch.h>)
+    target_precompile_headers(${target} REUSE_FROM jp_torch_pch)
   endif()
 endfunction()
 
@@ -31,7 +31,8 @@ function(jp_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} jp_test_support GTest::gtest_main jp_warnings)
   if(ARG_TORCH)
-    target_precompile_headers(${name} PRIVATE <torch/torch.h>)
+    set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    target_precompile_headers(${name} REUSE_FROM jp_torch_pch)
   endif()
   set(labels unit)
   if(ARG_LABELS)

@@ -1,0 +1,198 @@
+// SIMPL model benchmarks (1 thread: torch intra-op, inter-op and OpenBLAS, via
+// jp::models::set_num_threads(1)). Eval mode, torch::InferenceMode, default-initialised weights
+// (the time does not depend on them).
+//
+// BM_SimplForward/<path>/<N_a>/<N_l>: the forward pass of one scene with random inputs over the
+//   grid of simpl-reference.md §9 Table 1; counters: per-stage times (ms) of the same run, the
+//   reference's 1/1 median (ref_ms) and the speed-up ref_ms / ours.
+// BM_SimplForwardScene/<path>/<id>: the forward on the golden inputs of each shared scenario
+//   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = golden/timing.md column (c).
+// Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
+// folded K/V), reference (literal concat + MultiheadAttention, as the Python code).
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "jp/models/simpl/simpl_model.h"
+#include "jp/models/threads.h"
+#include "jp/train/checkpoint_archive.h"
+
+#ifndef JP_SOURCE_DIR
+#error "JP_SOURCE_DIR must be defined by the build"
+#endif
+
+namespace {
+
+using jp::models::FusionPath;
+
+std::filesystem::path shared_dir() {
+  if (const char* env = std::getenv("JP_SHARED_DIR"); env != nullptr && *env != '\0') return env;
+  return std::filesystem::path(JP_SOURCE_DIR).parent_path() / "shared";
+}
+
+jp::models::SimplModel& model() {
+  static jp::models::SimplModel instance = [] {
+    torch::manual_seed(0);
+    jp::models::SimplModel m;
+    m->eval();
+    return m;
+  }();
+  return instance;
+}
+
+jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
+  torch::manual_seed(na * 1000 + nl);
+  jp::data::SceneBatch batch;
+  batch.actors = torch::randn({na, 14, 48});
+  batch.lanes = torch::randn({nl, 10, 16});
+  batch.rpe = {torch::rand({5, na + nl, na + nl})};
+  batch.num_actors = {na};
+  batch.num_lanes = {nl};
+  return batch;
+}
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// One forward, stage by stage (exactly what SimplModel::forward does).
+void forward_by_stage(const jp::data::SceneBatch& batch, double stage_ms[4]) {
+  auto& m = model();
+  auto t = Clock::now();
+  auto actors = m->actor_net(batch.actors);
+  stage_ms[0] += ms_since(t);
+  t = Clock::now();
+  auto lanes = m->lane_net(batch.lanes);
+  stage_ms[1] += ms_since(t);
+  t = Clock::now();
+  auto fused = m->fusion_net(actors, lanes, batch.rpe, batch.num_actors, batch.num_lanes);
+  stage_ms[2] += ms_since(t);
+  t = Clock::now();
+  jp::models::EncoderOutput encoded{fused.actors, {}, batch.num_actors, batch.num_lanes};
+  auto out = m->pred_net->forward(encoded);
+  benchmark::DoNotOptimize(out.trajectories.data_ptr());
+  stage_ms[3] += ms_since(t);
+}
+
+void run_forward(benchmark::State& state, const jp::data::SceneBatch& batch, FusionPath path,
+                 double reference_ms) {
+  c10::InferenceMode guard;
+  model()->set_fusion_path(path);
+  for (int warm = 0; warm < 2; ++warm) model()->forward(batch);
+  double stage_ms[4] = {0, 0, 0, 0};
+  double total_ms = 0;
+  for (auto _ : state) {
+    const auto start = Clock::now();
+    forward_by_stage(batch, stage_ms);
+    total_ms += ms_since(start);
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["actor_ms"] = stage_ms[0] / n;
+  state.counters["lane_ms"] = stage_ms[1] / n;
+  state.counters["fusion_ms"] = stage_ms[2] / n;
+  state.counters["decoder_ms"] = stage_ms[3] / n;
+  state.counters["N"] = static_cast<double>(batch.num_actors[0] + batch.num_lanes[0]);
+  if (reference_ms > 0) {
+    state.counters["ref_ms"] = reference_ms;
+    state.counters["speedup"] = reference_ms / (total_ms / n);
+  }
+}
+
+// simpl-reference.md §9 Table 1, column 1/1 (median ms; 2-vCPU Xeon SkylakeX, torch 1.13).
+const std::map<std::pair<int64_t, int64_t>, double> kReferenceGridMs = {
+    {{16, 64}, 96},   {{16, 128}, 315}, {{16, 256}, 1557}, {{32, 64}, 128},  {{32, 128}, 424},
+    {{32, 256}, 1667}, {{64, 64}, 226},  {{64, 128}, 601},  {{64, 256}, 2156},
+};
+
+// golden/timing.md column (c) forward (median ms, same machine type), by scenario id prefix.
+const std::map<std::string, double> kReferenceSceneMs = {
+    {"08a8b0c9", 69.01},  {"0a0a2bb7", 182.20}, {"0a0af725", 654.53}, {"0a1e6f0a", 189.03},
+    {"194e339a", 96.25},  {"24520ce8", 206.01}, {"624a047f", 187.45}, {"7f0ffcc2", 308.47},
+};
+
+const char* path_name(FusionPath path) { return jp::models::to_string(path); }
+
+void register_grid() {
+  for (auto path : {FusionPath::kFused, FusionPath::kFactorized, FusionPath::kReference}) {
+    for (int64_t na : {16, 32, 64}) {
+      for (int64_t nl : {64, 128, 256}) {
+        const std::string name = std::string("BM_SimplForward/") + path_name(path) + "/" +
+                                 std::to_string(na) + "/" + std::to_string(nl);
+        const double ref = kReferenceGridMs.at({na, nl});
+        benchmark::RegisterBenchmark(name.c_str(),
+                                     [na, nl, path, ref](benchmark::State& state) {
+                                       static std::map<std::pair<int64_t, int64_t>,
+                                                       jp::data::SceneBatch>
+                                           cache;
+                                       auto it = cache.find({na, nl});
+                                       if (it == cache.end()) {
+                                         it = cache.emplace(std::make_pair(na, nl),
+                                                            random_scene(na, nl))
+                                                  .first;
+                                       }
+                                       run_forward(state, it->second, path, ref);
+                                     })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
+      }
+    }
+  }
+}
+
+void register_scenes() {
+  const auto dir = shared_dir() / "golden" / "scenes";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return;
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() == ".pt") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  for (const auto& file : files) {
+    auto root = jp::train::read_torch_archive(file);
+    if (!root) continue;
+    const auto* actors = (*root)->find("ACTORS");
+    const auto* lanes = (*root)->find("LANES");
+    const auto* rpe = (*root)->find("RPE");
+    if (actors == nullptr || lanes == nullptr || rpe == nullptr) continue;
+    jp::data::SceneBatch batch;
+    batch.actors = actors->tensor.contiguous();
+    batch.lanes = lanes->tensor.contiguous();
+    batch.rpe = {rpe->tensor.contiguous()};
+    batch.num_actors = {batch.actors.size(0)};
+    batch.num_lanes = {batch.lanes.size(0)};
+    const std::string id = file.stem().string().substr(0, 8);
+    const auto ref = kReferenceSceneMs.find(id);
+    const double ref_ms = ref == kReferenceSceneMs.end() ? 0.0 : ref->second;
+    for (auto path : {FusionPath::kFused, FusionPath::kReference}) {
+      const std::string name = std::string("BM_SimplForwardScene/") + path_name(path) + "/" + id;
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [batch, path, ref_ms](benchmark::State& state) {
+                                     run_forward(state, batch, path, ref_ms);
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  jp::models::set_num_threads(1);
+  register_grid();
+  register_scenes();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,183 @@
+// SIMPL scene preprocessing and cache loading per shared scenario, one thread.
+//   BM_BuildScene/<id>:     Scenario + StaticMap in memory -> SimplScene (selection, frames,
+//                           lane tokens, ACTORS/LANES, RPE). Reference: ArgoPreprocAV2.process.
+//   BM_BuildSceneRpe/<id>:  the RPE alone (part of BM_BuildScene).
+//   BM_CacheGet/<id>:       SceneDataset::get (tensor views over the mapped shard). Reference:
+//                           AV2Dataset.__getitem__ (pickle load + RPE).
+//   BM_CacheGetTouch/<id>:  get + reading every byte of the scene once (page-cache cost paid).
+// Target (issue): >= 100x faster than the reference medians of ../shared/golden/timing.md
+// (process 178.89 ms, __getitem__ 1.15 ms). Counters: ref_ms and speedup vs the per-scenario
+// reference times below (copied from timing.md, same kind of 2-vCPU machine, 1 thread).
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "jp/av2/dataset.h"
+#include "jp/data/scene_cache.h"
+#include "jp/data/scene_dataset.h"
+#include "jp/scene/rpe.h"
+#include "jp/scene/simpl_scene.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ReferenceMs {
+  double process;  // ArgoPreprocAV2.process
+  double getitem;  // dataset __getitem__
+};
+
+// ../shared/golden/timing.md, per scenario (first 8 hex digits of the id).
+const std::map<std::string, ReferenceMs> kReference = {
+    {"08a8b0c9", {158.79, 0.81}}, {"0a0a2bb7", {158.60, 1.04}}, {"0a0af725", {153.29, 2.12}},
+    {"0a1e6f0a", {232.58, 1.14}}, {"194e339a", {199.00, 0.91}}, {"24520ce8", {460.07, 1.26}},
+    {"624a047f", {314.72, 1.15}}, {"7f0ffcc2", {123.23, 1.39}},
+};
+
+struct Fixture {
+  std::vector<jp::av2::LoadedScenario> scenarios;
+  std::vector<jp::scene::SimplScene> scenes;
+  fs::path cache_dir;
+  std::unique_ptr<jp::data::SceneDataset> dataset;
+  std::string error;
+};
+
+fs::path shared_root() {
+  if (const char* env = std::getenv("JP_SHARED_DIR")) return env;
+  return fs::path(JP_SOURCE_DIR).parent_path() / "shared";
+}
+
+Fixture& fixture() {
+  static Fixture f = [] {
+    Fixture out;
+    auto index = jp::av2::discover_dataset(shared_root() / "data" / "av2");
+    if (!index) {
+      out.error = index.error();
+      return out;
+    }
+    for (const auto& files : index->scenarios) {
+      auto loaded = jp::av2::load_scenario(files);
+      if (!loaded) {
+        out.error = loaded.error();
+        return out;
+      }
+      auto scene = jp::scene::build_simpl_scene(loaded->scenario, loaded->map);
+      if (!scene) {
+        out.error = scene.error();
+        return out;
+      }
+      out.scenarios.push_back(std::move(loaded).value());
+      out.scenes.push_back(std::move(scene).value());
+    }
+    out.cache_dir = fs::temp_directory_path() / ("jp-bench-cache-" + std::to_string(::getpid()));
+    auto writer = jp::data::CacheWriter::create(out.cache_dir, jp::scene::SceneOptions{},
+                                                static_cast<int64_t>(out.scenes.size()));
+    if (!writer) {
+      out.error = writer.error();
+      return out;
+    }
+    for (size_t i = 0; i < out.scenes.size(); ++i) {
+      (void)(*writer)->add(static_cast<int64_t>(i), jp::data::encode_cache_record(out.scenes[i]));
+    }
+    if (jp::Status status = (*writer)->finish(); !status) {
+      out.error = status.message();
+      return out;
+    }
+    auto dataset = jp::data::SceneDataset::open(out.cache_dir);
+    if (!dataset) {
+      out.error = dataset.error();
+      return out;
+    }
+    out.dataset = std::make_unique<jp::data::SceneDataset>(std::move(dataset).value());
+    return out;
+  }();
+  return f;
+}
+
+void set_counters(benchmark::State& state, double reference_ms, double n_tokens) {
+  state.counters["ref_ms"] = reference_ms;
+  state.counters["tokens"] = n_tokens;
+  // speedup = reference time / our mean time per iteration (computed from the rate counter).
+  state.counters["speedup"] =
+      benchmark::Counter(reference_ms * 1e-3, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_BuildScene(benchmark::State& state, size_t index, double reference_ms) {
+  const Fixture& f = fixture();
+  const auto& loaded = f.scenarios[index];
+  for (auto _ : state) {
+    auto scene = jp::scene::build_simpl_scene(loaded.scenario, loaded.map);
+    benchmark::DoNotOptimize(scene);
+  }
+  set_counters(state, reference_ms, f.scenes[index].num_tokens());
+}
+
+void BM_BuildSceneRpe(benchmark::State& state, size_t index) {
+  const jp::scene::SimplScene& s = fixture().scenes[index];
+  std::vector<float> ctrs(s.actor_ctrs_S), vecs(s.actor_vecs_S);
+  ctrs.insert(ctrs.end(), s.lane_ctrs_S.begin(), s.lane_ctrs_S.end());
+  vecs.insert(vecs.end(), s.lane_vecs_S.begin(), s.lane_vecs_S.end());
+  std::vector<float> rpe(s.rpe.size());
+  for (auto _ : state) {
+    jp::scene::compute_rpe(ctrs, vecs, rpe.data());
+    benchmark::DoNotOptimize(rpe.data());
+  }
+  state.counters["tokens"] = s.num_tokens();
+}
+
+void BM_CacheGet(benchmark::State& state, size_t index, double reference_ms, bool touch) {
+  const Fixture& f = fixture();
+  for (auto _ : state) {
+    auto scene = f.dataset->get(static_cast<int64_t>(index));
+    if (touch) {
+      // Read every byte once (what collate's memcpy does): page faults and memory traffic.
+      uint64_t sum = 0;
+      for (const torch::Tensor* t :
+           {&scene->actors, &scene->lanes, &scene->rpe, &scene->pos_fut, &scene->ang_fut,
+            &scene->vel_fut, &scene->pad_fut, &scene->actor_ctrs, &scene->lane_ctrs}) {
+        const auto* bytes = static_cast<const uint8_t*>(t->data_ptr());
+        const size_t n = t->numel() * t->element_size();
+        for (size_t k = 0; k < n; k += 64) sum += bytes[k];
+      }
+      benchmark::DoNotOptimize(sum);
+    }
+    benchmark::DoNotOptimize(scene);
+  }
+  set_counters(state, reference_ms, f.scenes[index].num_tokens());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  const Fixture& f = fixture();
+  if (!f.error.empty()) {
+    std::fprintf(stderr, "bench_scene: %s (set JP_SHARED_DIR)\n", f.error.c_str());
+    return 1;
+  }
+  for (size_t i = 0; i < f.scenes.size(); ++i) {
+    const std::string id = f.scenes[i].scenario_id.substr(0, 8);
+    const auto ref = kReference.count(id) ? kReference.at(id) : ReferenceMs{0.0, 0.0};
+    benchmark::RegisterBenchmark(("BM_BuildScene/" + id).c_str(), BM_BuildScene, i, ref.process)
+        ->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_BuildSceneRpe/" + id).c_str(), BM_BuildSceneRpe, i)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_CacheGet/" + id).c_str(), BM_CacheGet, i, ref.getitem, false)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_CacheGetTouch/" + id).c_str(), BM_CacheGet, i, ref.getitem,
+                                 true)
+        ->Unit(benchmark::kMicrosecond);
+  }
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  std::error_code ec;
+  fs::remove_all(f.cache_dir, ec);
+  return 0;
+}
