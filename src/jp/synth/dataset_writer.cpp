@@ -231,15 +231,21 @@ Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
   if (progress) progress->finish();
   if (!first_error.empty()) return Error{first_error};
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  log::info("synth: wrote {} scenarios to {} (train {}, val {}, test {}; intersection {}, t_junction {}, "
-            "merge {}, straight {}; {} tracks, {} rows, {:.1f} MB) in {:.1f} s ({:.0f} scenarios/s)",
-            config.num_scenarios, config.out_dir.string(), summary.scenarios_per_split[0],
-            summary.scenarios_per_split[1], summary.scenarios_per_split[2],
-            summary.scenarios_per_layout[0], summary.scenarios_per_layout[1],
-            summary.scenarios_per_layout[2], summary.scenarios_per_layout[3], summary.tracks,
-            summary.rows, static_cast<double>(summary.bytes) / 1e6, summary.seconds,
-            static_cast<double>(config.num_scenarios) / std::max(summary.seconds, 1e-9));
+  log::debug("{}", describe(config, summary));
   return summary;
+}
+
+std::string describe(const DatasetConfig& config, const DatasetSummary& summary) {
+  const int64_t total = summary.scenarios_per_split[0] + summary.scenarios_per_split[1] +
+                        summary.scenarios_per_split[2];
+  return fmt::format(
+      "synth: wrote {} scenarios to {} (train {}, val {}, test {}; intersection {}, t_junction {}, "
+      "merge {}, straight {}; {} tracks, {} rows, {:.1f} MB) in {:.1f} s ({:.0f} scenarios/s)",
+      total, config.out_dir.string(), summary.scenarios_per_split[0], summary.scenarios_per_split[1],
+      summary.scenarios_per_split[2], summary.scenarios_per_layout[0], summary.scenarios_per_layout[1],
+      summary.scenarios_per_layout[2], summary.scenarios_per_layout[3], summary.tracks, summary.rows,
+      static_cast<double>(summary.bytes) / 1e6, summary.seconds,
+      static_cast<double>(total) / std::max(summary.seconds, 1e-9));
 }
 
 }  // namespace jp::synth

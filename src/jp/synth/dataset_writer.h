@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -58,7 +59,11 @@ struct DatasetSummary {
 Status write_scenario_folder(const GeneratedScenario& generated, const std::filesystem::path& split_dir,
                              bool test_split, int64_t* bytes_written = nullptr);
 
-// Generates and writes the whole data set; logs a summary line.
+// Generates and writes the whole data set (scenario i of the seed always lands in the same split
+// with the same bytes, whatever config.threads); logs the summary line at debug level.
 Expected<DatasetSummary> write_dataset(const DatasetConfig& config);
+
+// One line: scenarios per split and layout, tracks, rows, megabytes, time and rate.
+std::string describe(const DatasetConfig& config, const DatasetSummary& summary);
 
 }  // namespace jp::synth

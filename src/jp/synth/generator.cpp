@@ -259,12 +259,15 @@ GeneratedScenario ScenarioGenerator::generate(int64_t index) const {
   GeneratedScenario out;
   out.scenario.scenario_id = scenario_uuid(cfg.seed, index);
   const uint64_t scenario_seed = hash_combine(hash_combine(cfg.seed, static_cast<uint64_t>(index)), 0x51a7ULL);
-  // Extra attempts without the plausibility requirement exist only so that generate() always
-  // returns a scenario; they are not expected to run.
-  const int total_attempts = cfg.max_attempts + 8;
-  for (int attempt = 0; attempt < total_attempts; ++attempt) {
+  // The layout kind is drawn once per scenario, before any attempt: redrawing it per attempt
+  // would shift the mix toward the kinds whose simulations succeed most often.
+  Rng kind_rng(hash_combine(scenario_seed, 0x1a40c7ULL));
+  const LayoutKind kind =
+      cfg.layouts[static_cast<size_t>(kind_rng.uniform_int(0, static_cast<int>(cfg.layouts.size()) - 1))];
+  // Every accepted scenario passed the plausibility checks and has an interacting focal agent;
+  // a failed attempt resimulates with a fresh layout of the same kind.
+  for (int attempt = 0; attempt < cfg.max_attempts; ++attempt) {
     Rng rng(hash_combine(scenario_seed, static_cast<uint64_t>(attempt)));
-    const LayoutKind kind = cfg.layouts[static_cast<size_t>(rng.uniform_int(0, static_cast<int>(cfg.layouts.size()) - 1))];
     RoadLayout layout = build_layout(kind, rng);
     SimConfig sim_config;
     sim_config.warmup_s = cfg.warmup_s;
@@ -274,18 +277,18 @@ GeneratedScenario ScenarioGenerator::generate(int64_t index) const {
     sim_config.static_object_rate = rng.uniform(0.1, 0.35);
     TrafficSimulator simulator(layout, sim_config, rng.fork(1));
     SimulationResult sim = simulator.run();
-    if (attempt < cfg.max_attempts) {
-      const PlausibilityReport report =
-          check_plausibility(sim.agents, layout.drivable_areas_L, layout.max_speed_limit, cfg.limits);
-      if (!report.ok()) {
-        log::debug("synth scenario {} attempt {}: {}", index, attempt, report.first_problem);
-        continue;
-      }
-    }
     Roles roles;
     Rng role_rng = rng.fork(2);
     if (!choose_roles(sim, kind, cfg.observation.sensor_range_m, role_rng, &roles)) {
-      log::debug("synth scenario {} attempt {}: no interacting focal agent", index, attempt);
+      log::debug("synth scenario {} ({}) attempt {}: no interacting focal agent", index,
+                 to_string(kind), attempt);
+      continue;
+    }
+    const PlausibilityReport report =
+        check_plausibility(sim.agents, layout.drivable_areas_L, layout.max_speed_limit, cfg.limits);
+    if (!report.ok()) {
+      log::debug("synth scenario {} ({}) attempt {}: {}", index, to_string(kind), attempt,
+                 report.first_problem);
       continue;
     }
     Rng obs_rng = rng.fork(3);
@@ -319,7 +322,8 @@ GeneratedScenario ScenarioGenerator::generate(int64_t index) const {
     return out;
   }
   throw std::runtime_error("synthetic scenario " + std::to_string(index) +
-                           ": no usable simulation in " + std::to_string(total_attempts) + " attempts");
+                           ": no plausible simulation with an interacting focal agent in " +
+                           std::to_string(cfg.max_attempts) + " attempts");
 }
 
 }  // namespace jp::synth

@@ -33,7 +33,7 @@ struct GeneratorConfig {
   double max_traffic_level = 1.0;
   double min_pedestrian_level = 0.2;    // per-scenario pedestrian demand range (0..1)
   double max_pedestrian_level = 1.0;
-  int max_attempts = 12;                // resimulations when a scenario fails its checks
+  int max_attempts = 40;                // simulations tried before generate() gives up (throws)
   ObservationConfig observation;        // tracker model
   PlausibilityLimits limits;            // checks every accepted scenario passes
 
@@ -77,7 +77,9 @@ class ScenarioGenerator {
   explicit ScenarioGenerator(GeneratorConfig config);
 
   const GeneratorConfig& config() const { return config_; }
-  // Deterministic in (config, index); safe to call from several threads at once.
+  // Deterministic in (config, index); safe to call from several threads at once. Throws
+  // std::runtime_error when no attempt of config.max_attempts gives a plausible scenario with
+  // an interacting focal agent (not seen in practice: a few percent of attempts fail).
   GeneratedScenario generate(int64_t index) const;
 
  private:

@@ -5,9 +5,6 @@
 
 #include "jp/synth/traffic_sim.h"
 #include "jp/synth/traffic_sim_internal.h"
-#ifdef JP_SYNTH_DEBUG
-#include <cstdio>
-#endif
 
 namespace jp::synth {
 
@@ -265,9 +262,6 @@ void TrafficSimulator::step_pedestrians() {
         target = std::min(target, std::max(0.0, (std::sqrt(dist2) - 0.9) / 1.5));
       }
     }
-#ifdef JP_SYNTH_DEBUG
-    if (step_ == JP_SYNTH_DEBUG) std::fprintf(stderr, "ped %d state %d s %.2f cross %.2f..%.2f v %.2f target %.2f p(%.2f,%.2f) cw %d\n", i, ped.ped_state, ped.ped_s, ped.cross_s0, ped.cross_s1, ped.v, target, ped.p.x, ped.p.y, ped.crosswalk);
-#endif
     const double dv = std::clamp(target - ped.v, -2.0 * kDt, 1.0 * kDt);
     ped.v = std::max(0.0, ped.v + dv);
     double s = ped.ped_s + ped.v * kDt;

@@ -26,7 +26,9 @@ RoadLayout build_straight_layout(Rng& rng) {
   const double bike = rng.bernoulli(0.35) ? rng.uniform(1.5, 2.0) : 0.0;
   const double parking = rng.bernoulli(0.45) ? rng.uniform(2.2, 2.6) : 0.0;
   const double speed = rng.uniform(11.0, 20.0);
-  const double length = rng.uniform(220.0, 320.0);
+  // Long enough that traffic at the limit stays on the road for the 11 s of a scenario, so that
+  // fully observed focal and AV tracks exist.
+  const double length = rng.uniform(1.0, 1.25) * (11.0 * speed) + rng.uniform(110.0, 160.0);
   double curvature = 0.0;
   if (rng.bernoulli(0.5)) {
     curvature = (rng.bernoulli(0.5) ? 1.0 : -1.0) / rng.uniform(350.0, 1500.0);
@@ -135,7 +137,7 @@ RoadLayout build_straight_layout(Rng& rng) {
   // A vehicle standing in the right car lane of one direction (breakdown, delivery).
   Vec2 focus = ref.point(0.5 * length);
   if (cw_t >= 0.0) focus = ref.point(cw_t + 0.5 * cw_width);
-  if (lanes >= 2 && rng.bernoulli(0.35)) {
+  if (lanes >= 2 && rng.bernoulli(0.6)) {
     const int side = rng.uniform_int(0, 1);
     const int slot = right_car_slot[side];
     double t = rng.uniform(0.45, 0.7) * length;

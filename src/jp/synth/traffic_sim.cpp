@@ -5,9 +5,6 @@
 #include <limits>
 
 #include "jp/synth/traffic_sim_internal.h"
-#ifdef JP_SYNTH_DEBUG
-#include <cstdio>
-#endif
 
 namespace jp::synth {
 
@@ -265,18 +262,8 @@ double TrafficSimulator::vehicle_acceleration(int agent_index) {
   crosswalk_constraint(agent_index, &c);
 
   const double a = std::clamp(c.accel, -kMaxBrake, p.max_accel);
-#ifdef JP_SYNTH_DEBUG
-  if (step_ == JP_SYNTH_DEBUG) {
-    std::fprintf(stderr, "agent %d lane %lld S %.1f v %.2f a %.2f partner %d yield %d kind %d inbox %d stopdone %lld rank %d p(%.1f,%.1f)\n", agent_index,
-                 (long long)layout_.lanes[agent.route[agent.route_pos]].id, agent.S, v, c.accel, c.partner, c.is_yield, (int)c.kind, agent.in_box,
-                 (long long)agent.stop_done_lane, agent.movement_rank, agent.p.x, agent.p.y);
-    std::fprintf(stderr, "   route:");
-    for (int k = 0; k < agent.route_len; ++k) std::fprintf(stderr, " %lld@%.1f%s", (long long)layout_.lanes[agent.route[k]].id, agent.route_start[k], k == agent.route_pos ? "*" : "");
-    std::fprintf(stderr, " dest %d fallback %d\n", agent.dest_group, agent.fallback_from);
-  }
-#endif
   const bool yielding = c.is_yield && c.partner >= 0 && (a < -0.3 || v < 1.0);
-  const bool following = !c.is_yield && c.partner >= 0 && a < -1.5 &&
+  const bool following = !c.is_yield && c.partner >= 0 && a < -1.0 &&
                          !agents_[static_cast<size_t>(c.partner)].is_static;
   if (c.is_yield && v < 0.5) {
     agent.wait_s += kDt;
@@ -576,9 +563,6 @@ void TrafficSimulator::zone_constraint(int agent_index, Constraint* c) {
             continue;  // already at the zone: nothing sensible to do but clear it
           }
         }
-#ifdef JP_SYNTH_DEBUG
-        if (step_ == JP_SYNTH_DEBUG) std::fprintf(stderr, "  zone %d kind %d agent %d yields to %d: a %.2f z0 %.1f z1 %.1f front %.1f stopline %.1f w0 %.1f w1 %.1f other.S %.1f\n", z, (int)zone.kind, agent_index, reg.agent, a, z0, z1, front, stop_line, w0, w1, other.S);
-#endif
         c->take(a, reg.agent, true, InteractionKind::kYield);
       }
     }
@@ -767,7 +751,7 @@ bool TrafficSimulator::try_lane_change(int agent_index, int side, bool mandatory
     if (reg.agent == agent_index) reg.route_index = -1;
   }
   registry_[static_cast<size_t>(target_index)].push_back({agent_index, agent.route_pos, s_t});
-  if (follower >= 0 && gap_follow < 30.0) add_interaction(agent_index, follower, InteractionKind::kCutIn);
+  if (follower >= 0 && gap_follow < 40.0) add_interaction(agent_index, follower, InteractionKind::kCutIn);
   return true;
 }
 

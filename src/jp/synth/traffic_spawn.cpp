@@ -165,6 +165,25 @@ void TrafficSimulator::seed_static_objects() {
     agent.route_len = 1;
     update_pose(agent);
   }
+  // Spots of different kinds can lie close together (a randomly turned sidewalk object next to
+  // a parked car): an object whose footprint touches one placed before it is left out.
+  auto footprint = [](const Agent& a) {
+    Footprint f;
+    f.center = a.p;
+    f.heading = a.heading;
+    f.is_disc = a.is_pedestrian;
+    f.half_length = 0.5 * (a.is_pedestrian ? a.width : a.length);
+    f.half_width = 0.5 * a.width;
+    return f;
+  };
+  for (size_t i = 0; i < agents_.size(); ++i) {
+    Agent& agent = agents_[i];
+    for (size_t j = 0; j < i && agent.active; ++j) {
+      if (agents_[j].active && footprints_overlap(footprint(agent), footprint(agents_[j]))) {
+        agent.active = false;
+      }
+    }
+  }
   for (Agent& agent : agents_) {
     if (agent.is_static) records_[static_cast<size_t>(agent.record)].is_static = true;
   }

@@ -114,9 +114,6 @@ PlausibilityReport check_plausibility(const std::vector<AgentRecord>& agents,
     std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.x_min < b.x_min; });
     for (size_t a = 0; a < items.size(); ++a) {
       for (size_t b = a + 1; b < items.size() && items[b].x_min < items[a].x_max; ++b) {
-        const AgentRecord& ra = agents[items[a].agent];
-        const AgentRecord& rb = agents[items[b].agent];
-        if (ra.is_static && rb.is_static) continue;
         if (std::abs(items[a].f.center.y - items[b].f.center.y) > items[a].radius + items[b].radius) continue;
         if (footprints_overlap(items[a].f, items[b].f)) {
           ++report.overlaps;
