@@ -9,6 +9,7 @@ find_package(simdjson REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)  # configuration files (configs/*.yaml)
 
 if(JP_WITH_RENDER)
   pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)

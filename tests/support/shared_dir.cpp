@@ -25,6 +25,8 @@ std::optional<std::filesystem::path> shared_dir() {
   return dir;
 }
 
+std::filesystem::path source_dir() { return JP_SOURCE_DIR; }
+
 std::vector<std::filesystem::path> shared_scenario_dirs() {
   std::vector<std::filesystem::path> dirs;
   const auto root = shared_dir();

@@ -14,6 +14,9 @@ std::optional<std::filesystem::path> shared_dir();
 // The scenario folders under shared/data/av2 (sorted), empty when absent.
 std::vector<std::filesystem::path> shared_scenario_dirs();
 
+// The repository root (configs/, tests/ data files).
+std::filesystem::path source_dir();
+
 // A fresh empty temporary directory, removed when the test process exits.
 std::filesystem::path make_temp_dir(const std::string& prefix);
 

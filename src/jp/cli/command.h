@@ -28,5 +28,10 @@ Command add_parquet_meta_command(CLI::App& root);
 Command add_synth_command(CLI::App& root);
 Command add_demo_command(CLI::App& root);
 Command add_preprocess_command(CLI::App& root);  // only with JP_WITH_TORCH
+Command add_train_command(CLI::App& root);       // only with JP_WITH_TORCH
+Command add_predict_command(CLI::App& root);     // only with JP_WITH_TORCH
+Command add_eval_command(CLI::App& root);        // only with JP_WITH_TORCH
+Command add_render_command(CLI::App& root);      // only with JP_WITH_RENDER
+Command add_plot_run_command(CLI::App& root);    // only with JP_WITH_RENDER
 
 }  // namespace jp::cli

@@ -11,6 +11,10 @@
 int main(int argc, char** argv) {
   CLI::App root{"jointpred: scene-consistent (joint) motion prediction on Argoverse 2"};
   root.require_subcommand(1);
+  // Parse errors are one line too, like every other error of the binary.
+  root.failure_message([](const CLI::App*, const CLI::Error& e) {
+    return "jointpred: " + std::string(e.what()) + " (see --help)\n";
+  });
   root.set_version_flag("--version", "jointpred 0.1.0");
   std::string log_level = "info";
   root.add_option("--log-level", log_level, "debug, info, warn, error or off")
@@ -22,8 +26,15 @@ int main(int argc, char** argv) {
       jp::cli::add_parquet_meta_command(root),
       jp::cli::add_synth_command(root),
       jp::cli::add_demo_command(root),
+#ifdef JP_WITH_RENDER
+      jp::cli::add_render_command(root),
+      jp::cli::add_plot_run_command(root),
+#endif
 #ifdef JP_WITH_TORCH
       jp::cli::add_preprocess_command(root),
+      jp::cli::add_train_command(root),
+      jp::cli::add_predict_command(root),
+      jp::cli::add_eval_command(root),
 #endif
   };
 

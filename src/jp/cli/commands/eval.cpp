@@ -1,0 +1,204 @@
+// `jointpred eval --predictions FILE --data DIR [--json OUT]` or
+// `jointpred eval --checkpoint F --data DIR [--worlds recombine|naive] [--json OUT]`: the AV2
+// multi-world metrics (minSADE, minSFDE, actorMR, actorCR, brier-minSFDE) and the single-agent
+// metrics of the focal agent (minADE, minFDE, MR, brier-minFDE), scenario-averaged at K worlds,
+// as a table like the paper's Table I, and as JSON. Ground truth always comes from the scenario
+// files in DIR; predictions for unknown scenarios or tracks are errors.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <set>
+#include <string>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+
+#include "jp/av2/dataset.h"
+#include "jp/cli/command.h"
+#include "jp/core/file_util.h"
+#include "jp/eval/forecast_json.h"
+#include "jp/eval/metrics.h"
+#include "jp/predict/predict_dataset.h"
+#include "jp/predict/predictor.h"
+
+namespace jp::cli {
+
+namespace {
+
+struct EvalCliOptions {
+  std::string predictions;
+  std::string checkpoint;
+  std::string data;
+  std::string json_out;
+  std::string worlds = "recombine";
+  int num_worlds = 6;
+  int threads = 0;
+  std::string device = "cpu";
+};
+
+// Replaces each forecast's ground truth by the scenario file's, aligned to its track ids.
+void attach_ground_truth(std::vector<eval::Forecast>& forecasts, const std::string& data_dir) {
+  auto index = av2::discover_dataset(data_dir);
+  if (!index) throw CommandError(index.error());
+  std::unordered_map<std::string, const av2::ScenarioFiles*> by_id;
+  for (const auto& files : index->scenarios) by_id[files.scenario_id] = &files;
+  for (auto& forecast : forecasts) {
+    const auto found = by_id.find(forecast.scenario_id);
+    if (found == by_id.end()) {
+      throw CommandError("predictions for scenario " + forecast.scenario_id + " which is not in " +
+                         data_dir);
+    }
+    auto scenario = av2::Scenario::load(found->second->scenario_path);
+    if (!scenario) throw CommandError(scenario.error());
+    if (!scenario->has_future()) {
+      throw CommandError(forecast.scenario_id + ": the scenario has no future (test split): "
+                         "nothing to evaluate against");
+    }
+    std::set<std::string> scored;
+    for (const auto* track : scenario->scored_tracks()) scored.insert(track->track_id);
+    for (const auto& id : forecast.track_ids) {
+      if (!scored.count(id)) {
+        throw CommandError(forecast.scenario_id + ": track " + id +
+                           " is not a scored track of the scenario");
+      }
+    }
+    if (scored.size() != forecast.track_ids.size()) {
+      throw CommandError(forecast.scenario_id + ": " + std::to_string(forecast.track_ids.size()) +
+                         " predicted tracks but the scenario has " + std::to_string(scored.size()) +
+                         " scored tracks");
+    }
+    if (forecast.track_ids.front() != scenario->focal_track_id) {
+      throw CommandError(forecast.scenario_id + ": the first track must be the focal track " +
+                         scenario->focal_track_id);
+    }
+    const auto gt = predict::scored_ground_truth(*scenario);
+    // scored_ground_truth follows scored_tracks() order; reorder to the forecast's.
+    std::unordered_map<std::string, size_t> row;
+    const auto tracks = scenario->scored_tracks();
+    for (size_t i = 0; i < tracks.size(); ++i) row[tracks[i]->track_id] = i;
+    eval::GroundTruth aligned;
+    const size_t steps = static_cast<size_t>(forecast.num_steps);
+    aligned.positions_W.resize(forecast.track_ids.size() * steps * 2);
+    aligned.valid.resize(forecast.track_ids.size() * steps);
+    for (size_t a = 0; a < forecast.track_ids.size(); ++a) {
+      const size_t r = row[forecast.track_ids[a]];
+      std::copy_n(gt->positions_W.begin() + static_cast<std::ptrdiff_t>(r * steps * 2), steps * 2,
+                  aligned.positions_W.begin() + static_cast<std::ptrdiff_t>(a * steps * 2));
+      std::copy_n(gt->valid.begin() + static_cast<std::ptrdiff_t>(r * steps), steps,
+                  aligned.valid.begin() + static_cast<std::ptrdiff_t>(a * steps));
+    }
+    forecast.gt = std::move(aligned);
+  }
+}
+
+nlohmann::ordered_json to_json(const eval::AggregateMetrics& m) {
+  nlohmann::ordered_json j;
+  j["num_scenarios"] = m.num_scenarios;
+  j["num_actors"] = m.num_actors;
+  j["multi_world"] = {{"minSADE", m.min_sade},
+                      {"minSFDE", m.min_sfde},
+                      {"actorMR", m.actor_mr},
+                      {"actorCR", m.actor_cr},
+                      {"brierMinSFDE", m.brier_min_sfde},
+                      {"actorMR_scenario_mean", m.actor_mr_scenario_mean},
+                      {"actorCR_scenario_mean", m.actor_cr_scenario_mean},
+                      {"minSADE_independent", m.min_sade_independent},
+                      {"brierMinSFDE_independent", m.brier_min_sfde_independent},
+                      {"actorCR_min_over_worlds", m.actor_cr_min_over_worlds}};
+  j["single_agent"] = {{"minADE", m.min_ade},
+                       {"minFDE", m.min_fde},
+                       {"MR", m.miss_rate},
+                       {"brierMinFDE", m.brier_min_fde},
+                       {"minADE_independent", m.min_ade_independent}};
+  return j;
+}
+
+int run_eval(const EvalCliOptions& cli) {
+  if (cli.predictions.empty() == cli.checkpoint.empty()) {
+    throw CommandError("eval: give exactly one of --predictions FILE and --checkpoint F");
+  }
+  std::vector<eval::Forecast> forecasts;
+  std::string source;
+  if (!cli.predictions.empty()) {
+    auto read = eval::read_forecasts_json(cli.predictions);
+    if (!read) throw CommandError(read.error());
+    forecasts = std::move(*read);
+    source = cli.predictions;
+  } else {
+    predict::PredictOptions options;
+    options.checkpoint = cli.checkpoint;
+    options.data = cli.data;
+    options.threads = cli.threads;
+    options.device = cli.device;
+    options.num_worlds = cli.num_worlds;
+    const auto assembly = joint::parse_world_assembly(cli.worlds);
+    if (!assembly) throw CommandError("--worlds: '" + cli.worlds + "' is not one of: recombine, naive");
+    options.worlds = *assembly;
+    auto result = predict::predict_dataset(options);
+    if (!result) throw CommandError(result.error());
+    forecasts = std::move(result->forecasts);
+    source = cli.checkpoint + " (" + cli.worlds + ")";
+  }
+  if (forecasts.empty()) throw CommandError("eval: no forecasts to evaluate");
+  attach_ground_truth(forecasts, cli.data);
+  auto result = eval::evaluate_forecasts(forecasts);
+  if (!result) throw CommandError(result.error());
+  const auto& m = result->aggregate;
+  const int k = forecasts.front().num_worlds;
+  std::printf("%s on %d scenarios, %d scored actors, K = %d\n", source.c_str(), m.num_scenarios,
+              m.num_actors, k);
+  std::printf("  multi-world   minSADE %7.3f  minSFDE %7.3f  actorMR %6.3f  actorCR %6.3f  "
+              "brier-minSFDE %7.3f\n",
+              m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.brier_min_sfde);
+  std::printf("  single-agent  minADE  %7.3f  minFDE  %7.3f  MR      %6.3f                 "
+              "brier-minFDE  %7.3f\n",
+              m.min_ade, m.min_fde, m.miss_rate, m.brier_min_fde);
+  if (!cli.json_out.empty()) {
+    nlohmann::ordered_json out;
+    out["source"] = source;
+    out["num_worlds"] = k;
+    out["aggregate"] = to_json(m);
+    nlohmann::ordered_json per = nlohmann::ordered_json::array();
+    for (const auto& s : result->scenarios) {
+      nlohmann::ordered_json e;
+      e["scenario_id"] = s.scenario_id;
+      if (s.multi) {
+        e["minSADE"] = s.multi->min_sade;
+        e["minSFDE"] = s.multi->min_sfde;
+        e["actorMR"] = s.multi->actor_mr;
+        e["actorCR"] = s.multi->actor_cr;
+        e["best_world"] = s.multi->best_world;
+      }
+      if (s.single) {
+        e["minADE"] = s.single->min_ade;
+        e["minFDE"] = s.single->min_fde;
+        e["MR"] = s.single->miss;
+      }
+      per.push_back(std::move(e));
+    }
+    out["scenarios"] = std::move(per);
+    if (Status status = write_file_atomic(cli.json_out, out.dump(2) + "\n"); !status) {
+      throw CommandError(status.message());
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_eval_command(CLI::App& root) {
+  auto o = std::make_shared<EvalCliOptions>();
+  CLI::App* app = root.add_subcommand("eval", "AV2 multi-world and single-agent metrics");
+  app->add_option("--predictions", o->predictions, "forecast JSON (jointpred predict)");
+  app->add_option("--checkpoint", o->checkpoint, "predict with this checkpoint first");
+  app->add_option("--data", o->data, "AV2 data with futures (ground truth)")->required();
+  app->add_option("--json", o->json_out, "write the metrics as JSON here");
+  app->add_option("--worlds", o->worlds, "with --checkpoint: recombine or naive");
+  app->add_option("--num-worlds", o->num_worlds, "with --checkpoint: K")->check(CLI::Range(1, 64));
+  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--device", o->device, "cpu, cuda or cuda:N");
+  return {app, [o] { return run_eval(*o); }};
+}
+
+}  // namespace jp::cli

@@ -1,0 +1,129 @@
+// `jointpred train --config FILE --data DIR --out RUN_DIR [--set key=value ...] [--resume]`:
+// trains a model (train/trainer.h). DIR is either a cache root (`train/` and optionally `val/`
+// scene caches written by `jointpred preprocess --out`), a single cache, or an AV2 tree with
+// `train/` (and `val/`) splits, which is preprocessed once into RUN_DIR/cache/<split>.
+// With --resume the configuration is the one stored in RUN_DIR/last.ckpt, plus --set overrides
+// (e.g. run.epochs to train further).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "jp/av2/dataset.h"
+#include "jp/cli/command.h"
+#include "jp/core/log.h"
+#include "jp/data/cache_builder.h"
+#include "jp/train/checkpoint.h"
+#include "jp/train/trainer.h"
+
+namespace jp::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TrainOptions {
+  std::string config;                // YAML file
+  std::string data;                  // cache root, cache, or AV2 tree
+  std::string out;                   // run folder
+  std::vector<std::string> set;      // key=value overrides
+  bool resume = false;
+  std::string device;                // overrides run.device
+  int threads = -1;                  // overrides run.threads
+};
+
+// The cache of one split: an existing cache, or the split of an AV2 tree preprocessed into
+// run_dir/cache/<split>. Empty path: the split does not exist.
+fs::path resolve_split(const fs::path& data, const std::string& split, const fs::path& run_dir,
+                       int threads) {
+  if (data::is_scene_cache(data / split)) return data / split;
+  if (!fs::is_directory(data / split)) return {};
+  const fs::path cache = run_dir / "cache" / split;
+  if (data::is_scene_cache(cache)) return cache;  // preprocessed by an earlier (resumed) run
+  auto index = av2::discover_dataset(data / split);
+  if (!index) throw CommandError(index.error());
+  data::CacheBuildOptions options;
+  options.threads = threads > 0 ? threads : 0;
+  log::info("train: preprocessing {} scenarios of {} into {}", index->scenarios.size(),
+            (data / split).string(), cache.string());
+  auto built = data::build_scene_cache(*index, cache, options);
+  if (!built) throw CommandError(built.error());
+  if (built->scenes == 0) throw CommandError((data / split).string() + ": no usable scenario");
+  log::info("train: {} scenes cached, {} skipped", built->scenes, built->skipped.size());
+  return cache;
+}
+
+int run_train(const TrainOptions& options) {
+  const fs::path run_dir = options.out;
+  std::vector<std::string> overrides = options.set;
+  if (!options.device.empty()) overrides.push_back("run.device=" + options.device);
+  if (options.threads >= 0) overrides.push_back("run.threads=" + std::to_string(options.threads));
+
+  Expected<train::TrainConfig> config = Error("unset");
+  if (options.resume) {
+    const fs::path last = run_dir / train::kLastCheckpointName;
+    auto checkpoint = train::load_checkpoint(last);
+    if (!checkpoint) throw CommandError("--resume: " + checkpoint.error());
+    if (!options.config.empty()) {
+      log::warn("--resume: using the configuration stored in {}, not {}", last.string(),
+                options.config);
+    }
+    config = train::load_train_config_text(checkpoint->config_text, last.string(), overrides);
+  } else {
+    if (options.config.empty()) throw CommandError("train: --config FILE is required");
+    config = train::load_train_config(options.config, overrides);
+  }
+  if (!config) throw CommandError(config.error());
+
+  const fs::path data_dir = options.data;
+  if (!fs::exists(data_dir)) throw CommandError(options.data + ": no such data folder");
+  train::Trainer::Data data;
+  if (data::is_scene_cache(data_dir)) {
+    data.train_cache = data_dir;
+  } else {
+    std::error_code ec;
+    fs::create_directories(run_dir, ec);
+    data.train_cache = resolve_split(data_dir, "train", run_dir, config->run.threads);
+    data.val_cache = resolve_split(data_dir, "val", run_dir, config->run.threads);
+    if (data.train_cache.empty()) {
+      throw CommandError(options.data + ": neither a scene cache nor a folder with a train/ split");
+    }
+  }
+  if (data.val_cache.empty()) log::warn("train: no validation split; best.ckpt is not written");
+
+  auto trainer = train::Trainer::create(*config, data, run_dir, options.resume);
+  if (!trainer) throw CommandError(trainer.error());
+  auto summary = (*trainer)->run();
+  if (!summary) throw CommandError(summary.error());
+  const auto& last = summary->history.back();
+  std::printf("trained %ld epochs into %s: last train loss %.4f", static_cast<long>(summary->epochs_done),
+              run_dir.c_str(), last.train_loss);
+  if (summary->best_epoch) {
+    const auto& best = summary->history[static_cast<size_t>(*summary->best_epoch)];
+    std::printf("; best epoch %ld: val brier-minFDE6 %.3f, minFDE6 %.3f, MR6 %.3f",
+                static_cast<long>(*summary->best_epoch + 1), best.val.brier_fde_k,
+                best.val.minfde_k, best.val.mr_k);
+  }
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace
+
+Command add_train_command(CLI::App& root) {
+  auto options = std::make_shared<TrainOptions>();
+  CLI::App* app = root.add_subcommand("train", "train a model on a scene cache or an AV2 tree");
+  app->add_option("--config", options->config, "YAML configuration (configs/*.yaml)");
+  app->add_option("--data", options->data, "cache root, scene cache, or AV2 tree with train/ val/")
+      ->required();
+  app->add_option("--out", options->out, "run folder (checkpoints, metrics, config)")->required();
+  app->add_option("--set", options->set, "override a configuration key: key=value (repeatable)");
+  app->add_flag("--resume", options->resume, "continue the run in --out from its last.ckpt");
+  app->add_option("--device", options->device, "cpu, cuda or cuda:N (run.device)");
+  app->add_option("--threads", options->threads, "torch + OpenBLAS threads (run.threads)")
+      ->check(CLI::NonNegativeNumber);
+  return {app, [options] { return run_train(*options); }};
+}
+
+}  // namespace jp::cli

@@ -1,0 +1,4 @@
+jp_add_library(losses
+  SOURCES simpl_loss.cpp
+  PUBLIC_DEPS jp::models jp::data
+  TORCH)

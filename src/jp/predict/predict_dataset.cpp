@@ -1,0 +1,95 @@
+#include "jp/predict/predict_dataset.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
+#include "jp/av2/dataset.h"
+#include "jp/core/log.h"
+#include "jp/core/progress.h"
+#include "jp/data/scene_tensors.h"
+#include "jp/models/threads.h"
+#include "jp/predict/predictor.h"
+#include "jp/scene/simpl_scene.h"
+
+namespace jp::predict {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+Expected<PredictResult> predict_dataset(const PredictOptions& options) {
+  if (options.batch_size < 1) return Error("predict: batch size must be >= 1");
+  if (options.num_worlds < 1) return Error("predict: number of worlds must be >= 1");
+  JP_RETURN_IF_ERROR(options.scene.validate());
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  models::set_num_threads(threads);
+  JP_ASSIGN_OR_RETURN(auto loaded, load_model(options.checkpoint, options.device));
+  if (options.worlds == joint::WorldAssembly::kNaive &&
+      options.num_worlds > loaded.model->options().num_modes()) {
+    return Error("predict: --worlds naive gives at most " +
+                 std::to_string(loaded.model->options().num_modes()) + " worlds (the model's modes)");
+  }
+  const torch::Device device = options.device == "cpu" ? torch::Device(torch::kCPU)
+                                                       : torch::Device(options.device);
+  JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(options.data));
+  PredictResult result;
+  result.model_description = loaded.description;
+  for (const auto& s : index.skipped) result.skipped.push_back({s.path.string(), s.error});
+  auto scenarios = index.scenarios;
+  if (options.max_scenarios > 0 && static_cast<int64_t>(scenarios.size()) > options.max_scenarios) {
+    scenarios.resize(static_cast<size_t>(options.max_scenarios));
+  }
+  std::unique_ptr<Progress> progress;
+  if (options.show_progress) progress = std::make_unique<Progress>("predict", static_cast<int64_t>(scenarios.size()));
+
+  for (size_t begin = 0; begin < scenarios.size(); begin += static_cast<size_t>(options.batch_size)) {
+    const size_t end = std::min(scenarios.size(), begin + static_cast<size_t>(options.batch_size));
+    auto t0 = Clock::now();
+    std::vector<av2::Scenario> loaded_scenarios;
+    std::vector<data::SceneTensors> scenes;
+    for (size_t i = begin; i < end; ++i) {
+      auto files = av2::load_scenario(scenarios[i]);
+      if (!files) {
+        log::warn("skipping {}: {}", scenarios[i].scenario_id, files.error());
+        result.skipped.push_back({scenarios[i].scenario_id, files.error()});
+        continue;
+      }
+      auto built = scene::build_simpl_scene(files->scenario, files->map, options.scene);
+      if (!built) {
+        log::warn("skipping {}: {}", scenarios[i].scenario_id, built.error());
+        result.skipped.push_back({scenarios[i].scenario_id, built.error()});
+        continue;
+      }
+      scenes.push_back(data::to_scene_tensors(*built));
+      loaded_scenarios.push_back(std::move(files->scenario));
+    }
+    result.load_seconds += since(t0);
+    if (!scenes.empty()) {
+      t0 = Clock::now();
+      const auto outputs = run_model(loaded.model, scenes, options.batch_size, device);
+      result.forward_seconds += since(t0);
+      t0 = Clock::now();
+      for (size_t b = 0; b < scenes.size(); ++b) {
+        auto marginal = to_marginal_forecast(loaded_scenarios[b], scenes[b], outputs[b]);
+        if (!options.with_gt) marginal.gt.reset();
+        result.forecasts.push_back(joint::assemble_worlds(marginal, options.worlds, options.num_worlds));
+      }
+      result.assemble_seconds += since(t0);
+    }
+    if (progress) progress->advance(static_cast<int64_t>(end - begin));
+  }
+  if (progress) progress->finish();
+  return result;
+}
+
+}  // namespace jp::predict

@@ -1,0 +1,48 @@
+// Predicting a whole AV2 data set: scenario files -> SIMPL scenes -> batched forward passes ->
+// marginal forecasts in the city frame -> joint worlds (recombination or naive). Broken
+// scenarios are skipped with the reason. Used by `jointpred predict`, `eval --checkpoint` and
+// `demo`.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "jp/core/status.h"
+#include "jp/eval/forecast.h"
+#include "jp/joint/recombination.h"
+#include "jp/scene/scene_options.h"
+
+namespace jp::predict {
+
+struct PredictOptions {
+  std::filesystem::path checkpoint;  // ours, SIMPL reference, or plain state dict
+  std::filesystem::path data;        // AV2 tree, split folder, scenario folder or file
+  std::string device = "cpu";        // cpu | cuda | cuda:N
+  int threads = 0;                   // torch + OpenBLAS threads; 0: all cores
+  int64_t batch_size = 16;           // scenes per forward pass
+  joint::WorldAssembly worlds = joint::WorldAssembly::kRecombine;
+  int num_worlds = 6;                // K
+  bool with_gt = true;               // attach ground truth when the scenario has a future
+  int64_t max_scenarios = 0;         // first N scenarios only; 0: all
+  scene::SceneOptions scene;         // preprocessing
+  bool show_progress = true;
+};
+
+struct PredictResult {
+  std::vector<eval::Forecast> forecasts;  // discovery order
+  struct Skip {
+    std::string what;
+    std::string reason;
+  };
+  std::vector<Skip> skipped;
+  std::string model_description;
+  double load_seconds = 0;      // files + preprocessing
+  double forward_seconds = 0;   // model
+  double assemble_seconds = 0;  // back-transform + world assembly
+};
+
+Expected<PredictResult> predict_dataset(const PredictOptions& options);
+
+}  // namespace jp::predict

@@ -1,0 +1,169 @@
+#include "jp/predict/predictor.h"
+
+#include <torch/torch.h>
+
+#include <cmath>
+#include <unordered_map>
+
+#include "jp/core/log.h"
+#include "jp/data/collate.h"
+#include "jp/train/checkpoint.h"
+#include "jp/train/train_config.h"
+
+namespace jp::predict {
+
+Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
+                                 const std::string& device_text) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(checkpoint, ec)) {
+    return Error(checkpoint.string() + ": no such checkpoint file");
+  }
+  torch::Device device(torch::kCPU);
+  if (device_text != "cpu") {
+    if (!torch::cuda::is_available()) return Error("--device " + device_text + ": CUDA is not available");
+    device = torch::Device(device_text);
+  }
+  LoadedModel loaded;
+  auto ours = train::load_checkpoint(checkpoint);
+  if (ours) {
+    auto config = train::load_train_config_text(ours->config_text, checkpoint.string(), {});
+    if (!config) return Error(config.error());
+    loaded.model = models::SimplModel(config->simpl_options());
+    JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, ours->model, checkpoint.string()));
+    loaded.description = "jointpred checkpoint (epoch " + std::to_string(ours->epoch) + ")";
+  } else {
+    auto state = train::read_state_dict_file(checkpoint);
+    if (!state) {
+      return Error(checkpoint.string() + ": neither a jointpred checkpoint (" + ours.error() +
+                   ") nor a SIMPL state dict (" + state.error() + ")");
+    }
+    loaded.model = models::SimplModel(models::SimplOptions{});
+    JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, *state, checkpoint.string()));
+    loaded.description = "SIMPL state dict";
+  }
+  loaded.model->to(device);
+  loaded.model->eval();
+  return loaded;
+}
+
+void actor_to_city(const float* traj_A, int64_t num_points, double ctr_x, double ctr_y,
+                   double vec_x, double vec_y, const double orig[2], const double rot[4],
+                   double* out_W) {
+  const double theta = std::atan2(vec_y, vec_x);
+  const double c = std::cos(theta), s = std::sin(theta);
+  for (int64_t p = 0; p < num_points; ++p) {
+    const double x = traj_A[2 * p], y = traj_A[2 * p + 1];
+    // p_S = p_A R^T + ctr with R = [[c, -s], [s, c]].
+    const double sx = c * x - s * y + ctr_x;
+    const double sy = s * x + c * y + ctr_y;
+    // p_W = p_S ROT^T + ORIG.
+    out_W[2 * p] = rot[0] * sx + rot[1] * sy + orig[0];
+    out_W[2 * p + 1] = rot[2] * sx + rot[3] * sy + orig[1];
+  }
+}
+
+std::optional<eval::GroundTruth> scored_ground_truth(const av2::Scenario& scenario) {
+  if (!scenario.has_future()) return std::nullopt;
+  const auto scored = scenario.scored_tracks();
+  eval::GroundTruth gt;
+  const int steps = av2::kNumFutureSteps;
+  gt.positions_W.assign(scored.size() * steps * 2, 0.0);
+  gt.valid.assign(scored.size() * steps, 0);
+  for (size_t a = 0; a < scored.size(); ++a) {
+    for (int t = 0; t < steps; ++t) {
+      if (const auto* state = scored[a]->state_at(av2::kNumObservedSteps + t)) {
+        gt.positions_W[(a * steps + t) * 2] = state->x_W;
+        gt.positions_W[(a * steps + t) * 2 + 1] = state->y_W;
+        gt.valid[a * steps + t] = 1;
+      }
+    }
+  }
+  return gt;
+}
+
+joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
+                                             const data::SceneTensors& scene,
+                                             const models::ModelOutput& output) {
+  const auto scored = scenario.scored_tracks();
+  const auto probs = output.probs.detach().to(torch::kCPU, torch::kFloat64).contiguous();
+  const auto traj = output.trajectories.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+  const int64_t modes = traj.size(1), steps = traj.size(2);
+  const auto orig_t = scene.orig.to(torch::kFloat64).contiguous();
+  const auto rot_t = scene.rot.to(torch::kFloat64).contiguous();
+  const auto ctrs = scene.actor_ctrs.to(torch::kFloat64).contiguous();
+  const auto vecs = scene.actor_vecs.to(torch::kFloat64).contiguous();
+  const double orig[2] = {orig_t.data_ptr<double>()[0], orig_t.data_ptr<double>()[1]};
+  const double* rot = rot_t.data_ptr<double>();
+  const double* ctr = ctrs.data_ptr<double>();
+  const double* vec = vecs.data_ptr<double>();
+  const double* prob = probs.data_ptr<double>();
+  const float* traj_data = traj.data_ptr<float>();
+
+  std::unordered_map<std::string, int64_t> actor_of;
+  for (int64_t i = 0; i < scene.num_actors(); ++i) actor_of[scene.track_ids[static_cast<size_t>(i)]] = i;
+
+  joint::MarginalForecast marginal;
+  marginal.scenario_id = scenario.scenario_id;
+  marginal.num_modes = static_cast<int>(modes);
+  marginal.num_steps = static_cast<int>(steps);
+  for (const auto* track : scored) marginal.track_ids.push_back(track->track_id);
+  const int64_t num_scored = static_cast<int64_t>(scored.size());
+  marginal.probs.assign(static_cast<size_t>(num_scored * modes), 0.0);
+  marginal.traj_W.assign(static_cast<size_t>(num_scored * modes * steps * 2), 0.0);
+  for (int64_t a = 0; a < num_scored; ++a) {
+    double* out = marginal.traj_W.data() + a * modes * steps * 2;
+    const auto found = actor_of.find(scored[static_cast<size_t>(a)]->track_id);
+    if (found == actor_of.end()) {
+      // Not a model actor: constant velocity from the last observed state, equal probabilities.
+      log::warn("{}: scored track {} is not a model actor; constant-velocity forecast",
+                scenario.scenario_id, scored[static_cast<size_t>(a)]->track_id);
+      const av2::ObjectState* last = nullptr;
+      for (const auto& state : scored[static_cast<size_t>(a)]->states) {
+        if (state.timestep <= av2::kCurrentStep) last = &state;
+      }
+      for (int64_t k = 0; k < modes; ++k) {
+        marginal.probs[static_cast<size_t>(a * modes + k)] = 1.0 / static_cast<double>(modes);
+        for (int64_t t = 0; t < steps; ++t) {
+          const double dt = (last ? av2::kCurrentStep - last->timestep : 0) * 0.1 + 0.1 * (t + 1);
+          out[(k * steps + t) * 2] = last ? last->x_W + last->vx_W * dt : 0.0;
+          out[(k * steps + t) * 2 + 1] = last ? last->y_W + last->vy_W * dt : 0.0;
+        }
+      }
+      continue;
+    }
+    const int64_t row = found->second;
+    for (int64_t k = 0; k < modes; ++k) {
+      marginal.probs[static_cast<size_t>(a * modes + k)] = prob[row * modes + k];
+    }
+    actor_to_city(traj_data + row * modes * steps * 2, modes * steps, ctr[2 * row],
+                  ctr[2 * row + 1], vec[2 * row], vec[2 * row + 1], orig, rot, out);
+  }
+  if (steps == av2::kNumFutureSteps) marginal.gt = scored_ground_truth(scenario);
+  return marginal;
+}
+
+std::vector<models::ModelOutput> run_model(models::SimplModel& model,
+                                           std::span<const data::SceneTensors> scenes,
+                                           int64_t batch_size, const torch::Device& device) {
+  std::vector<models::ModelOutput> out;
+  out.reserve(scenes.size());
+  c10::InferenceMode inference;
+  for (size_t begin = 0; begin < scenes.size(); begin += static_cast<size_t>(batch_size)) {
+    const size_t count = std::min(scenes.size() - begin, static_cast<size_t>(batch_size));
+    auto batch = data::collate_inputs(scenes.subspan(begin, count));
+    if (device != torch::Device(torch::kCPU)) batch = batch.to(device);
+    const auto output = model->forward(batch);
+    for (size_t b = 0; b < count; ++b) {
+      auto one = output.scene(static_cast<int64_t>(b));
+      // Own the rows on the CPU (the batch tensors are released with the next batch).
+      one.probs = one.probs.to(torch::kCPU).clone();
+      one.trajectories = one.trajectories.to(torch::kCPU).clone();
+      if (one.velocities.defined()) one.velocities = one.velocities.to(torch::kCPU).clone();
+      if (one.control_points.defined()) one.control_points = one.control_points.to(torch::kCPU).clone();
+      out.push_back(std::move(one));
+    }
+  }
+  return out;
+}
+
+}  // namespace jp::predict

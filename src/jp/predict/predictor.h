@@ -1,0 +1,58 @@
+// Inference: a trained model (our checkpoint, a SIMPL reference checkpoint or a plain state-dict
+// .pt) applied to AV2 scenarios, giving each scenario's marginal forecasts of the scored actors
+// in the city frame (simpl-reference.md §6 back-transform, in float64) with the ground truth
+// from the scenario file itself (float64, exact), ready for joint::assemble_worlds, the metrics
+// and the submission writers.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "jp/av2/scenario.h"
+#include "jp/core/status.h"
+#include "jp/data/scene_tensors.h"
+#include "jp/joint/recombination.h"
+#include "jp/models/model_output.h"
+#include "jp/models/simpl/simpl_model.h"
+
+namespace jp::predict {
+
+struct LoadedModel {
+  models::SimplModel model{nullptr};
+  std::string description;  // "jointpred checkpoint (epoch 12)" / "SIMPL reference checkpoint"
+};
+
+// Detects the format: our training checkpoint (its stored configuration gives the architecture)
+// or a reference / plain state dict (the default SIMPL AV2 architecture). Eval mode, on `device`.
+Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
+                                 const std::string& device = "cpu");
+
+// The marginal forecast of one scene: every scored track of `scenario` (categories 2 and 3,
+// focal first), modes and probabilities from `output` (that scene's rows). A scored track that
+// is not a model actor (dropped by the preprocessing, e.g. far from the map) gets a
+// constant-velocity extrapolation in every mode, with a warning. Ground truth is attached when
+// the scenario has future rows.
+joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
+                                             const data::SceneTensors& scene,
+                                             const models::ModelOutput& output);
+
+// Positions of actor-frame trajectories in the city frame: p_S = p_A R_a^T + ctr_a,
+// p_W = p_S ROT^T + ORIG, in float64. traj_A is [K, T, 2] of one actor.
+void actor_to_city(const float* traj_A, int64_t num_points, double ctr_x, double ctr_y,
+                   double vec_x, double vec_y, const double orig[2], const double rot[4],
+                   double* out_W);
+
+// The ground truth of the scenario's scored tracks at timesteps 50..109 (city frame), or nullopt
+// for the test split.
+std::optional<eval::GroundTruth> scored_ground_truth(const av2::Scenario& scenario);
+
+// Runs the model over scenes in batches (inference mode) and returns each scene's output.
+std::vector<models::ModelOutput> run_model(models::SimplModel& model,
+                                           std::span<const data::SceneTensors> scenes,
+                                           int64_t batch_size, const torch::Device& device);
+
+}  // namespace jp::predict

@@ -1,0 +1,141 @@
+#include "jp/train/train_config.h"
+
+#include "jp/core/check.h"
+
+namespace jp::train {
+
+void TrainConfig::register_fields(ConfigRegistry& r) {
+  r.add_choice("model.kind", "architecture", &model.kind, {"simpl"});
+  r.add("model.d_embed", "token width D", &model.d_embed);
+  r.add("model.n_scene_layer", "SFT layers", &model.n_scene_layer);
+  r.add("model.n_scene_head", "attention heads", &model.n_scene_head);
+  r.add("model.dropout", "SFT dropout", &model.dropout);
+  r.add("model.num_modes", "modes K", &model.num_modes);
+  r.add("model.pred_steps", "future steps T at 10 Hz", &model.pred_steps);
+  r.add("model.bezier_order", "Bezier order of the decoder", &model.bezier_order);
+  r.add_choice("model.fusion_path", "SFT evaluation for inference", &model.fusion_path,
+               {"reference", "factorized", "fused"});
+
+  r.add("loss.cls_coef", "classification weight", &loss.cls_coef);
+  r.add("loss.reg_coef", "regression weight", &loss.reg_coef);
+  r.add("loss.yaw_coef", "yaw weight", &loss.yaw_coef);
+  r.add("loss.margin", "classification hinge margin", &loss.margin);
+  r.add("loss.cls_th_m", "no classification when the best mode misses by this", &loss.cls_th_m);
+  r.add("loss.cls_ignore_m", "modes this close to the best are not pushed down", &loss.cls_ignore_m);
+  r.add("loss.yaw_loss", "add the yaw term", &loss.yaw_loss);
+
+  r.add("optim.lr", "learning rate before the decay (step schedule)", &optim.lr);
+  r.add_choice("optim.schedule", "learning-rate schedule", &optim.schedule, {"step", "polyline"});
+  r.add("optim.decay_epoch", "first epoch at lr_decayed (step)", &optim.decay_epoch);
+  r.add("optim.lr_decayed", "learning rate after the decay (step)", &optim.lr_decayed);
+  r.add("optim.polyline_epochs", "PolylineLR milestones", &optim.polyline_epochs);
+  r.add("optim.polyline_values", "PolylineLR values", &optim.polyline_values);
+  r.add("optim.grad_clip_norm", "global gradient-norm clip, 0 = off", &optim.grad_clip_norm);
+  r.add("optim.beta1", "Adam beta1", &optim.beta1);
+  r.add("optim.beta2", "Adam beta2", &optim.beta2);
+  r.add("optim.eps", "Adam eps", &optim.eps);
+  r.add("optim.weight_decay", "Adam weight decay", &optim.weight_decay);
+
+  r.add("data.augment", "vertical-flip augmentation", &data.augment);
+  r.add("data.flip_probability", "flip probability per scene", &data.flip_probability);
+  r.add("data.drop_last", "drop the last incomplete training batch", &data.drop_last);
+  r.add("data.max_train_scenes", "first N training scenes only, 0 = all", &data.max_train_scenes);
+  r.add("data.max_val_scenes", "first N validation scenes only, 0 = all", &data.max_val_scenes);
+
+  r.add("run.epochs", "epochs", &run.epochs);
+  r.add("run.batch_size", "scenes per training batch", &run.batch_size);
+  r.add("run.val_batch_size", "scenes per validation batch", &run.val_batch_size);
+  r.add("run.val_every", "validate every N epochs", &run.val_every);
+  r.add("run.seed", "random seed", &run.seed);
+  r.add("run.device", "cpu | cuda | cuda:N", &run.device);
+  r.add("run.threads", "torch + OpenBLAS threads, 0 = all cores", &run.threads);
+}
+
+Status TrainConfig::validate() const {
+  try {
+    simpl_options().validate();
+  } catch (const ContractError& e) {
+    return Error(std::string("model: ") + e.what());
+  }
+  JP_RETURN_IF_ERROR(loss.validate());
+  if (!(optim.lr > 0)) return Error("optim.lr must be > 0");
+  if (!(optim.lr_decayed > 0)) return Error("optim.lr_decayed must be > 0");
+  if (optim.decay_epoch < 0) return Error("optim.decay_epoch must be >= 0");
+  if (optim.schedule == "polyline") {
+    if (optim.polyline_epochs.size() < 2 ||
+        optim.polyline_epochs.size() != optim.polyline_values.size()) {
+      return Error("optim.polyline_epochs and optim.polyline_values need the same length >= 2");
+    }
+    for (size_t i = 1; i < optim.polyline_epochs.size(); ++i) {
+      if (!(optim.polyline_epochs[i] > optim.polyline_epochs[i - 1])) {
+        return Error("optim.polyline_epochs must increase");
+      }
+    }
+    for (double v : optim.polyline_values) {
+      if (!(v > 0)) return Error("optim.polyline_values must be > 0");
+    }
+  }
+  if (optim.grad_clip_norm < 0) return Error("optim.grad_clip_norm must be >= 0");
+  if (!(optim.beta1 >= 0 && optim.beta1 < 1)) return Error("optim.beta1 must be in [0, 1)");
+  if (!(optim.beta2 >= 0 && optim.beta2 < 1)) return Error("optim.beta2 must be in [0, 1)");
+  if (!(optim.eps > 0)) return Error("optim.eps must be > 0");
+  if (optim.weight_decay < 0) return Error("optim.weight_decay must be >= 0");
+  if (!(data.flip_probability >= 0 && data.flip_probability <= 1)) {
+    return Error("data.flip_probability must be in [0, 1]");
+  }
+  if (data.max_train_scenes < 0) return Error("data.max_train_scenes must be >= 0");
+  if (data.max_val_scenes < 0) return Error("data.max_val_scenes must be >= 0");
+  if (run.epochs < 1) return Error("run.epochs must be >= 1");
+  if (run.batch_size < 1) return Error("run.batch_size must be >= 1");
+  if (run.val_batch_size < 1) return Error("run.val_batch_size must be >= 1");
+  if (run.val_every < 1) return Error("run.val_every must be >= 1");
+  if (run.threads < 0) return Error("run.threads must be >= 0");
+  if (run.device != "cpu" && run.device.rfind("cuda", 0) != 0) {
+    return Error("run.device must be cpu, cuda or cuda:N, not '" + run.device + "'");
+  }
+  return {};
+}
+
+models::SimplOptions TrainConfig::simpl_options() const {
+  models::SimplOptions o;
+  o.d_actor(model.d_embed).d_lane(model.d_embed).d_rpe(model.d_embed).d_embed(model.d_embed);
+  o.n_scene_layer(model.n_scene_layer).n_scene_head(model.n_scene_head).dropout(model.dropout);
+  o.num_modes(model.num_modes).pred_steps(model.pred_steps).bezier_order(model.bezier_order);
+  models::FusionPath path = models::FusionPath::kFused;
+  models::parse_fusion_path(model.fusion_path, &path);
+  o.fusion_path(path);
+  return o;
+}
+
+Expected<TrainConfig> load_train_config(const std::string& file,
+                                        const std::vector<std::string>& overrides) {
+  TrainConfig config;
+  ConfigRegistry registry;
+  config.register_fields(registry);
+  if (!file.empty()) JP_RETURN_IF_ERROR(registry.load_yaml_file(file));
+  for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
+  const Status valid = config.validate();
+  if (!valid) return Error((file.empty() ? std::string("config") : file) + ": " + valid.message());
+  return config;
+}
+
+Expected<TrainConfig> load_train_config_text(const std::string& text, const std::string& source,
+                                             const std::vector<std::string>& overrides) {
+  TrainConfig config;
+  ConfigRegistry registry;
+  config.register_fields(registry);
+  JP_RETURN_IF_ERROR(registry.load_yaml_text(text, source));
+  for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
+  const Status valid = config.validate();
+  if (!valid) return Error(source + ": " + valid.message());
+  return config;
+}
+
+std::string dump_train_config(const TrainConfig& config) {
+  TrainConfig copy = config;
+  ConfigRegistry registry;
+  copy.register_fields(registry);
+  return registry.dump_yaml();
+}
+
+}  // namespace jp::train

@@ -1,0 +1,84 @@
+// The configuration of a training run (`jointpred train --config FILE --set key=value`): model,
+// loss, optimisation, data and run settings as typed fields with defaults; configs/*.yaml hold
+// the paper's and the quick CPU set-ups. Every field is registered once (register_fields), so
+// files, overrides, dumps and checkpoints all use the same keys.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "jp/core/status.h"
+#include "jp/losses/simpl_loss.h"
+#include "jp/models/simpl_options.h"
+#include "jp/train/config_registry.h"
+
+namespace jp::train {
+
+struct ModelConfig {
+  std::string kind = "simpl";     // architecture (simpl)
+  int64_t d_embed = 128;          // token width D (actor, lane, edge and fusion widths)
+  int64_t n_scene_layer = 4;      // SFT layers
+  int64_t n_scene_head = 8;       // attention heads
+  double dropout = 0.1;           // SFT dropout (train mode)
+  int64_t num_modes = 6;          // K
+  int64_t pred_steps = 60;        // T, future steps at 10 Hz
+  int64_t bezier_order = 7;       // control points - 1
+  std::string fusion_path = "fused";  // reference | factorized | fused (inference only)
+};
+
+struct OptimConfig {
+  double lr = 1e-3;                 // learning rate of the `step` schedule before the decay
+  std::string schedule = "step";    // step (paper: lr, then lr_decayed from decay_epoch) | polyline
+  int64_t decay_epoch = 40;         // first epoch at lr_decayed (step)
+  double lr_decayed = 1e-4;         // learning rate from decay_epoch on (step)
+  std::vector<double> polyline_epochs = {0, 5, 35, 40};       // reference PolylineLR milestones
+  std::vector<double> polyline_values = {1e-4, 1e-3, 1e-3, 1e-4};  // ... and values
+  double grad_clip_norm = 0.0;      // clip the global gradient norm to this; 0: off
+  double beta1 = 0.9;               // Adam
+  double beta2 = 0.999;             // Adam
+  double eps = 1e-8;                // Adam
+  double weight_decay = 0.0;        // Adam
+};
+
+struct DataConfig {
+  bool augment = true;              // reference vertical flip on training scenes
+  double flip_probability = 0.3;    // its probability per scene
+  bool drop_last = true;            // drop the last incomplete training batch (reference)
+  int64_t max_train_scenes = 0;     // use only the first N training scenes; 0: all
+  int64_t max_val_scenes = 0;       // use only the first N validation scenes; 0: all
+};
+
+struct RunConfig {
+  int64_t epochs = 50;              // epochs to train
+  int64_t batch_size = 16;          // scenes per batch
+  int64_t val_batch_size = 16;      // scenes per validation batch
+  int64_t val_every = 1;            // validate every N epochs (and after the last)
+  uint64_t seed = 42;               // shuffling, dropout, augmentation, initialisation
+  std::string device = "cpu";       // cpu | cuda | cuda:N
+  int threads = 0;                  // torch intra-op + OpenBLAS threads; 0: all cores
+};
+
+struct TrainConfig {
+  ModelConfig model;
+  losses::SimplLossOptions loss;
+  OptimConfig optim;
+  DataConfig data;
+  RunConfig run;
+
+  // Registers every field (pointers into *this).
+  void register_fields(ConfigRegistry& registry);
+  // Names the first bad field.
+  Status validate() const;
+  models::SimplOptions simpl_options() const;
+};
+
+// Defaults, then `file` (if not empty), then the overrides in order; validated.
+Expected<TrainConfig> load_train_config(const std::string& file,
+                                        const std::vector<std::string>& overrides);
+// Same from YAML text (e.g. the text stored in a checkpoint).
+Expected<TrainConfig> load_train_config_text(const std::string& text, const std::string& source,
+                                             const std::vector<std::string>& overrides);
+std::string dump_train_config(const TrainConfig& config);
+
+}  // namespace jp::train

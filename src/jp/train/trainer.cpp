@@ -1,0 +1,450 @@
+#include "jp/train/trainer.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "jp/core/file_util.h"
+#include "jp/core/log.h"
+#include "jp/core/progress.h"
+#include "jp/losses/simpl_loss.h"
+#include "jp/models/threads.h"
+#include "jp/train/checkpoint.h"
+#include "jp/train/lr_schedule.h"
+
+namespace jp::train {
+
+namespace {
+
+uint64_t splitmix64(uint64_t& state) {
+  uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// torch's generator seed for the dropout masks of an epoch.
+uint64_t epoch_torch_seed(uint64_t seed, int64_t epoch) {
+  uint64_t state = seed ^ (0xD1B54A32D192ED03ull * static_cast<uint64_t>(epoch + 1));
+  return splitmix64(state) >> 1;
+}
+
+Expected<torch::Device> parse_device(const std::string& text) {
+  if (text == "cpu") return torch::Device(torch::kCPU);
+  if (!torch::cuda::is_available()) {
+    return Error("run.device " + text + ": CUDA is not available (this LibTorch has no CUDA, or "
+                 "no GPU is visible)");
+  }
+  try {
+    return torch::Device(text);
+  } catch (const c10::Error&) {
+    return Error("run.device: '" + text + "' is not a device (cpu, cuda, cuda:N)");
+  }
+}
+
+nlohmann::ordered_json to_json(const EpochRecord& r) {
+  nlohmann::ordered_json j;
+  j["epoch"] = r.epoch;
+  j["lr"] = r.lr;
+  j["train_loss"] = r.train_loss;
+  j["train_cls"] = r.train_cls;
+  j["train_reg"] = r.train_reg;
+  j["train_yaw"] = r.train_yaw;
+  j["train_scenes"] = r.train_scenes;
+  j["train_seconds"] = r.train_seconds;
+  j["validated"] = r.validated;
+  if (r.validated) {
+    j["val_loss"] = r.val_loss;
+    j["val_cls"] = r.val_cls;
+    j["val_reg"] = r.val_reg;
+    j["val_yaw"] = r.val_yaw;
+    j["val_scenes"] = r.val.num_scenes;
+    j["val_minade_1"] = r.val.minade_1;
+    j["val_minfde_1"] = r.val.minfde_1;
+    j["val_mr_1"] = r.val.mr_1;
+    j["val_brier_fde_1"] = r.val.brier_fde_1;
+    j["val_minade_k"] = r.val.minade_k;
+    j["val_minfde_k"] = r.val.minfde_k;
+    j["val_mr_k"] = r.val.mr_k;
+    j["val_brier_fde_k"] = r.val.brier_fde_k;
+  }
+  j["best"] = r.best;
+  return j;
+}
+
+Expected<EpochRecord> from_json(const nlohmann::json& j) {
+  try {
+    EpochRecord r;
+    r.epoch = j.at("epoch").get<int64_t>();
+    r.lr = j.at("lr").get<double>();
+    r.train_loss = j.at("train_loss").get<double>();
+    r.train_cls = j.at("train_cls").get<double>();
+    r.train_reg = j.at("train_reg").get<double>();
+    r.train_yaw = j.at("train_yaw").get<double>();
+    r.train_scenes = j.at("train_scenes").get<int64_t>();
+    r.train_seconds = j.at("train_seconds").get<double>();
+    r.validated = j.at("validated").get<bool>();
+    if (r.validated) {
+      r.val_loss = j.at("val_loss").get<double>();
+      r.val_cls = j.at("val_cls").get<double>();
+      r.val_reg = j.at("val_reg").get<double>();
+      r.val_yaw = j.at("val_yaw").get<double>();
+      r.val.num_scenes = j.at("val_scenes").get<int64_t>();
+      r.val.minade_1 = j.at("val_minade_1").get<double>();
+      r.val.minfde_1 = j.at("val_minfde_1").get<double>();
+      r.val.mr_1 = j.at("val_mr_1").get<double>();
+      r.val.brier_fde_1 = j.at("val_brier_fde_1").get<double>();
+      r.val.minade_k = j.at("val_minade_k").get<double>();
+      r.val.minfde_k = j.at("val_minfde_k").get<double>();
+      r.val.mr_k = j.at("val_mr_k").get<double>();
+      r.val.brier_fde_k = j.at("val_brier_fde_k").get<double>();
+    }
+    r.best = j.at("best").get<bool>();
+    return r;
+  } catch (const nlohmann::json::exception& e) {
+    return Error(std::string("bad metrics record: ") + e.what());
+  }
+}
+
+std::vector<int64_t> first_n(int64_t size, int64_t limit) {
+  const int64_t n = limit > 0 ? std::min(size, limit) : size;
+  std::vector<int64_t> out(static_cast<size_t>(n));
+  for (int64_t i = 0; i < n; ++i) out[static_cast<size_t>(i)] = i;
+  return out;
+}
+
+}  // namespace
+
+std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch) {
+  std::vector<int64_t> order(static_cast<size_t>(std::max<int64_t>(n, 0)));
+  for (int64_t i = 0; i < n; ++i) order[static_cast<size_t>(i)] = i;
+  uint64_t state = seed * 0x2545F4914F6CDD1Dull + static_cast<uint64_t>(epoch) + 1;
+  for (int64_t i = n - 1; i > 0; --i) {
+    // Unbiased index in [0, i] by rejection.
+    const uint64_t bound = static_cast<uint64_t>(i) + 1;
+    const uint64_t limit = UINT64_MAX - UINT64_MAX % bound;
+    uint64_t r = splitmix64(state);
+    while (r >= limit) r = splitmix64(state);
+    std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(r % bound)]);
+  }
+  return order;
+}
+
+struct Trainer::State {
+  torch::Device device{torch::kCPU};
+  models::SimplModel model{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer;
+  std::unique_ptr<LrSchedule> schedule;
+  std::optional<data::SceneDataset> train;
+  std::optional<data::SceneDataset> val;
+  std::vector<int64_t> train_indices;  // usable training scenes (max_train_scenes)
+  std::vector<int64_t> val_indices;
+  std::string config_text;
+  int64_t start_epoch = 0;
+  std::optional<double> best_value;
+};
+
+Trainer::~Trainer() = default;
+
+models::SimplModel& Trainer::model() { return state_->model; }
+
+Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data,
+                                                   std::filesystem::path run_dir, bool resume) {
+  JP_RETURN_IF_ERROR(config.validate());
+  std::unique_ptr<Trainer> trainer(new Trainer());
+  trainer->config_ = config;
+  trainer->run_dir_ = run_dir;
+  trainer->state_ = std::make_unique<State>();
+  auto& s = *trainer->state_;
+  JP_ASSIGN_OR_RETURN(s.device, parse_device(config.run.device));
+  const int threads = config.run.threads > 0
+                          ? config.run.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  models::set_num_threads(threads);
+
+  data::SceneDatasetOptions train_options;
+  train_options.augment = config.data.augment;
+  train_options.flip.probability = config.data.flip_probability;
+  train_options.seed = config.run.seed;
+  auto train = data::SceneDataset::open(data.train_cache, train_options);
+  if (!train) return Error("training data: " + train.error());
+  s.train.emplace(std::move(*train));
+  s.train_indices = first_n(s.train->size(), config.data.max_train_scenes);
+  if (s.train_indices.empty()) {
+    return Error("training data " + data.train_cache.string() + ": no scenes");
+  }
+  if (!data.val_cache.empty()) {
+    auto val = data::SceneDataset::open(data.val_cache, {});
+    if (!val) return Error("validation data: " + val.error());
+    s.val.emplace(std::move(*val));
+    s.val_indices = first_n(s.val->size(), config.data.max_val_scenes);
+  }
+
+  std::error_code ec;
+  const auto last = run_dir / kLastCheckpointName;
+  if (!resume && std::filesystem::exists(last, ec)) {
+    return Error(run_dir.string() + ": holds a run already (" + kLastCheckpointName +
+                 "); use --resume to continue it or another --out");
+  }
+  std::filesystem::create_directories(run_dir, ec);
+  if (ec) return Error(run_dir.string() + ": cannot create run folder: " + ec.message());
+
+  torch::manual_seed(config.run.seed);  // initialisation
+  s.model = models::SimplModel(config.simpl_options());
+  s.model->to(s.device);
+  torch::optim::AdamOptions adam(config.optim.lr);
+  adam.betas({config.optim.beta1, config.optim.beta2})
+      .eps(config.optim.eps)
+      .weight_decay(config.optim.weight_decay);
+  s.optimizer = std::make_unique<torch::optim::Adam>(s.model->parameters(), adam);
+  s.schedule = std::make_unique<LrSchedule>(config.optim);
+  s.config_text = dump_train_config(config);
+
+  if (resume) {
+    if (!std::filesystem::exists(last, ec)) {
+      return Error(run_dir.string() + ": nothing to resume (no " + kLastCheckpointName + ")");
+    }
+    JP_ASSIGN_OR_RETURN(auto checkpoint, load_checkpoint(last));
+    JP_RETURN_IF_ERROR(load_state_dict(*s.model, checkpoint.model, last.string()));
+    JP_RETURN_IF_ERROR(import_adam_state(checkpoint.optimizer, *s.optimizer, last.string()));
+    s.model->to(s.device);
+    s.start_epoch = checkpoint.epoch;
+    auto history = read_metrics(run_dir);
+    if (!history) return Error("resume: " + history.error());
+    for (auto& record : *history) {
+      if (record.epoch >= s.start_epoch) break;
+      if (record.validated && (!s.best_value || record.val.brier_fde_k < *s.best_value)) {
+        s.best_value = record.val.brier_fde_k;
+      }
+      trainer->summary_.history.push_back(record);
+    }
+    if (static_cast<int64_t>(trainer->summary_.history.size()) != s.start_epoch) {
+      return Error(run_dir.string() + ": " + kMetricsJsonlName + " has " +
+                   std::to_string(trainer->summary_.history.size()) +
+                   " epochs but the checkpoint " + std::to_string(s.start_epoch));
+    }
+    log::info("resuming {} after epoch {}", run_dir.string(), s.start_epoch);
+  }
+  trainer->summary_.first_epoch = s.start_epoch;
+  trainer->summary_.epochs_done = s.start_epoch;
+  JP_RETURN_IF_ERROR(write_file_atomic(run_dir / kConfigName, s.config_text));
+  return trainer;
+}
+
+Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
+  auto& s = *state_;
+  EpochRecord record;
+  record.epoch = epoch;
+  record.lr = s.schedule->lr(epoch);
+  for (auto& group : s.optimizer->param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(record.lr);
+  }
+  s.model->train();
+  torch::manual_seed(epoch_torch_seed(config_.run.seed, epoch));
+  s.train->set_epoch(static_cast<uint64_t>(epoch));
+
+  const auto order = epoch_permutation(static_cast<int64_t>(s.train_indices.size()),
+                                       config_.run.seed, epoch);
+  const int64_t bs = config_.run.batch_size;
+  const int64_t n = static_cast<int64_t>(order.size());
+  int64_t num_batches = config_.data.drop_last ? n / bs : (n + bs - 1) / bs;
+  if (num_batches == 0) num_batches = 1;  // fewer scenes than a batch: one short batch
+  Progress progress("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.run.epochs),
+                    num_batches);
+  const auto start = std::chrono::steady_clock::now();
+  double sums[4] = {0, 0, 0, 0};
+  for (int64_t b = 0; b < num_batches; ++b) {
+    std::vector<int64_t> indices;
+    for (int64_t i = b * bs; i < std::min(n, (b + 1) * bs); ++i) {
+      indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
+    }
+    JP_ASSIGN_OR_RETURN(auto batch, s.train->collate_with_targets(indices));
+    if (s.device != torch::Device(torch::kCPU)) {
+      batch.inputs = batch.inputs.to(s.device);
+      batch.targets = batch.targets.to(s.device);
+    }
+    const auto output = s.model->forward(batch.inputs);
+    const auto terms = losses::simpl_loss(output, batch.targets, config_.loss);
+    const double loss = terms.loss.item<double>();
+    if (!std::isfinite(loss)) {
+      return Error("non-finite loss (" + std::to_string(loss) + ") at epoch " +
+                   std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1) +
+                   "; stopped, the last good checkpoint is " +
+                   (run_dir_ / kLastCheckpointName).string());
+    }
+    s.optimizer->zero_grad();
+    terms.loss.backward();
+    if (config_.optim.grad_clip_norm > 0) {
+      torch::nn::utils::clip_grad_norm_(s.model->parameters(), config_.optim.grad_clip_norm);
+    }
+    s.optimizer->step();
+    sums[0] += loss;
+    sums[1] += terms.cls_loss.item<double>();
+    sums[2] += terms.reg_loss.item<double>();
+    sums[3] += terms.yaw_loss.item<double>();
+    record.train_scenes += static_cast<int64_t>(indices.size());
+    char suffix[64];
+    std::snprintf(suffix, sizeof(suffix), "loss %.4f", sums[0] / static_cast<double>(b + 1));
+    progress.advance(1, suffix);
+  }
+  progress.finish();
+  const double nb = static_cast<double>(num_batches);
+  record.train_loss = sums[0] / nb;
+  record.train_cls = sums[1] / nb;
+  record.train_reg = sums[2] / nb;
+  record.train_yaw = sums[3] / nb;
+  record.train_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return record;
+}
+
+Status Trainer::validate(EpochRecord* record) {
+  auto& s = *state_;
+  if (!s.val || s.val_indices.empty()) return {};
+  s.model->eval();
+  torch::NoGradGuard no_grad;
+  const int64_t bs = config_.run.val_batch_size;
+  const int64_t n = static_cast<int64_t>(s.val_indices.size());
+  double sums[4] = {0, 0, 0, 0};
+  int64_t scenes = 0;
+  SimplEvalMetrics metrics;
+  for (int64_t begin = 0; begin < n; begin += bs) {
+    std::vector<int64_t> indices(s.val_indices.begin() + begin,
+                                 s.val_indices.begin() + std::min(n, begin + bs));
+    JP_ASSIGN_OR_RETURN(auto batch, s.val->collate_with_targets(indices));
+    if (s.device != torch::Device(torch::kCPU)) {
+      batch.inputs = batch.inputs.to(s.device);
+      batch.targets = batch.targets.to(s.device);
+    }
+    const auto output = s.model->forward(batch.inputs);
+    const auto terms = losses::simpl_loss(output, batch.targets, config_.loss);
+    const double w = static_cast<double>(indices.size());
+    sums[0] += terms.loss.item<double>() * w;
+    sums[1] += terms.cls_loss.item<double>() * w;
+    sums[2] += terms.reg_loss.item<double>() * w;
+    sums[3] += terms.yaw_loss.item<double>() * w;
+    scenes += static_cast<int64_t>(indices.size());
+    metrics.merge(evaluate_simpl(output, batch.targets));
+  }
+  record->validated = true;
+  record->val_loss = sums[0] / static_cast<double>(scenes);
+  record->val_cls = sums[1] / static_cast<double>(scenes);
+  record->val_reg = sums[2] / static_cast<double>(scenes);
+  record->val_yaw = sums[3] / static_cast<double>(scenes);
+  record->val = metrics;
+  return {};
+}
+
+Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
+  auto& s = *state_;
+  TrainingCheckpoint checkpoint;
+  checkpoint.epoch = epochs_done;
+  checkpoint.config_text = s.config_text;
+  s.model->to(torch::kCPU);
+  checkpoint.model = module_state_dict(*s.model);
+  checkpoint.optimizer = export_adam_state(*s.optimizer);
+  checkpoint.lr_schedule.name = s.schedule->name();
+  checkpoint.lr_schedule.last_epoch = epochs_done - 1;
+  checkpoint.lr_schedule.last_lr = {s.schedule->lr(std::max<int64_t>(epochs_done - 1, 0))};
+  const Status status = save_checkpoint(path, checkpoint);
+  s.model->to(s.device);
+  return status;
+}
+
+Status Trainer::write_metrics() const {
+  std::string jsonl, csv;
+  csv = "epoch,lr,train_loss,train_cls,train_reg,train_yaw,train_scenes,train_seconds,val_loss,"
+        "val_cls,val_reg,val_yaw,val_scenes,val_minade_1,val_minfde_1,val_mr_1,val_brier_fde_1,"
+        "val_minade_k,val_minfde_k,val_mr_k,val_brier_fde_k,best\n";
+  for (const auto& r : summary_.history) {
+    jsonl += to_json(r).dump() + "\n";
+    char line[1024];
+    if (r.validated) {
+      std::snprintf(line, sizeof(line),
+                    "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,%.9g,%.9g,%.9g,%.9g,%ld,%.9g,%.9g,%.9g,"
+                    "%.9g,%.9g,%.9g,%.9g,%.9g,%d\n",
+                    static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
+                    r.train_yaw, static_cast<long>(r.train_scenes), r.train_seconds, r.val_loss,
+                    r.val_cls, r.val_reg, r.val_yaw, static_cast<long>(r.val.num_scenes),
+                    r.val.minade_1, r.val.minfde_1, r.val.mr_1, r.val.brier_fde_1, r.val.minade_k,
+                    r.val.minfde_k, r.val.mr_k, r.val.brier_fde_k, r.best ? 1 : 0);
+    } else {
+      std::snprintf(line, sizeof(line), "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,,,,,,,,,,,,,,%d\n",
+                    static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
+                    r.train_yaw, static_cast<long>(r.train_scenes), r.train_seconds,
+                    r.best ? 1 : 0);
+    }
+    csv += line;
+  }
+  JP_RETURN_IF_ERROR(write_file_atomic(run_dir_ / kMetricsJsonlName, jsonl));
+  return write_file_atomic(run_dir_ / kMetricsCsvName, csv);
+}
+
+Expected<TrainSummary> Trainer::run(int64_t stop_epoch) {
+  auto& s = *state_;
+  const int64_t end = stop_epoch < 0 ? config_.run.epochs : std::min(stop_epoch, config_.run.epochs);
+  for (int64_t epoch = summary_.epochs_done; epoch < end; ++epoch) {
+    JP_ASSIGN_OR_RETURN(auto record, train_epoch(epoch));
+    const bool last_epoch = epoch + 1 == config_.run.epochs;
+    if ((epoch + 1) % config_.run.val_every == 0 || last_epoch) {
+      JP_RETURN_IF_ERROR(validate(&record));
+    }
+    if (record.validated && (!s.best_value || record.val.brier_fde_k < *s.best_value)) {
+      s.best_value = record.val.brier_fde_k;
+      record.best = true;
+    }
+    summary_.history.push_back(record);
+    summary_.epochs_done = epoch + 1;
+    // Metrics first, then the checkpoint: a crash in between leaves one extra metrics row,
+    // which a resume drops (it keeps the rows before the checkpoint's epoch).
+    JP_RETURN_IF_ERROR(write_metrics());
+    if (record.best) JP_RETURN_IF_ERROR(save(run_dir_ / kBestCheckpointName, epoch + 1));
+    JP_RETURN_IF_ERROR(save(run_dir_ / kLastCheckpointName, epoch + 1));
+    if (record.validated) {
+      log::info("epoch {}: lr {:.2e} train loss {:.4f} | val loss {:.4f} minFDE6 {:.3f} "
+                "brier-minFDE6 {:.3f} MR6 {:.3f}{}",
+                epoch + 1, record.lr, record.train_loss, record.val_loss, record.val.minfde_k,
+                record.val.brier_fde_k, record.val.mr_k, record.best ? " (best)" : "");
+    } else {
+      log::info("epoch {}: lr {:.2e} train loss {:.4f}", epoch + 1, record.lr, record.train_loss);
+    }
+  }
+  for (const auto& r : summary_.history) {
+    if (r.best) summary_.best_epoch = r.epoch;
+  }
+  return summary_;
+}
+
+Expected<std::vector<EpochRecord>> read_metrics(const std::filesystem::path& run_dir) {
+  const auto path = run_dir / kMetricsJsonlName;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return std::vector<EpochRecord>{};
+  JP_ASSIGN_OR_RETURN(const std::string text, read_file_text(path, 64 << 20));
+  std::vector<EpochRecord> out;
+  size_t begin = 0;
+  int line_no = 0;
+  while (begin < text.size()) {
+    size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    ++line_no;
+    const std::string line = text.substr(begin, end - begin);
+    begin = end + 1;
+    if (line.empty()) continue;
+    nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded()) {
+      return Error(path.string() + ": line " + std::to_string(line_no) + " is not JSON");
+    }
+    auto record = from_json(j);
+    if (!record) return Error(path.string() + ": line " + std::to_string(line_no) + ": " + record.error());
+    out.push_back(*record);
+  }
+  return out;
+}
+
+}  // namespace jp::train

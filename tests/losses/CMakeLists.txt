@@ -1,0 +1,2 @@
+jp_add_test(losses_test SOURCES simpl_loss_test.cpp
+  DEPS jp::losses jp::train nlohmann_json::nlohmann_json LABELS data TORCH)
