@@ -1,0 +1,137 @@
+// metrics.jsonl parsing and the training-curve figure.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "jp/render/curve_plot.h"
+#include "jp/render/run_history.h"
+#include "jp/core/file_util.h"
+#include "support/shared_dir.h"
+#include "test_scenes.h"
+
+namespace jp::render {
+namespace {
+
+std::string record(int epoch, bool validated, double train_loss, bool best = false) {
+  std::string line = "{\"epoch\":" + std::to_string(epoch) +
+                     ",\"lr\":0.001,\"train_loss\":" + std::to_string(train_loss) +
+                     ",\"train_cls\":0.5,\"train_reg\":1.5,\"train_yaw\":0.1,\"train_scenes\":64,"
+                     "\"train_seconds\":12.5,\"validated\":" +
+                     (validated ? "true" : "false");
+  if (validated) {
+    line += ",\"val_loss\":" + std::to_string(train_loss * 1.1) +
+            ",\"val_cls\":0.6,\"val_reg\":1.7,\"val_yaw\":0.1,\"val_scenes\":16,"
+            "\"val_minade_1\":2.1,\"val_minfde_1\":5.0,\"val_mr_1\":0.6,\"val_brier_fde_1\":5.5,"
+            "\"val_minade_k\":" + std::to_string(0.5 + 1.0 / (epoch + 1)) +
+            ",\"val_minfde_k\":" + std::to_string(1.0 + 2.0 / (epoch + 1)) +
+            ",\"val_mr_k\":0.2,\"val_brier_fde_k\":1.9";
+  }
+  line += std::string(",\"best\":") + (best ? "true" : "false") + "}";
+  return line;
+}
+
+TEST(RunHistory, ParsesEpochsInOrder) {
+  const std::string text = record(1, true, 2.0, true) + "\n\n" + record(0, false, 3.0) + "\n";
+  const auto history = parse_run_history(text, "run/metrics.jsonl");
+  ASSERT_TRUE(history) << history.error();
+  ASSERT_EQ(history->epochs.size(), 2u);
+  EXPECT_EQ(history->epochs[0].epoch, 0);
+  EXPECT_FALSE(history->epochs[0].val);
+  EXPECT_DOUBLE_EQ(history->epochs[0].train_loss, 3.0);
+  EXPECT_EQ(history->epochs[1].epoch, 1);
+  ASSERT_TRUE(history->epochs[1].val);
+  EXPECT_DOUBLE_EQ(history->epochs[1].val->minfde_k, 2.0);
+  EXPECT_EQ(history->epochs[1].val->scenes, 16);
+  EXPECT_TRUE(history->epochs[1].best);
+}
+
+TEST(RunHistory, ARepeatedEpochKeepsTheLastRecord) {
+  const std::string text = record(0, false, 3.0) + "\n" + record(0, false, 2.5) + "\n";
+  const auto history = parse_run_history(text, "m.jsonl");
+  ASSERT_TRUE(history);
+  ASSERT_EQ(history->epochs.size(), 1u);
+  EXPECT_DOUBLE_EQ(history->epochs[0].train_loss, 2.5);
+}
+
+TEST(RunHistory, NullIsAGap) {
+  std::string line = record(0, true, 1.0);
+  const std::string key = "\"val_loss\":";
+  const size_t at = line.find(key) + key.size();
+  line.replace(at, line.find(',', at) - at, "null");
+  const auto history = parse_run_history(line, "m.jsonl");
+  ASSERT_TRUE(history) << history.error();
+  EXPECT_TRUE(std::isnan(history->epochs[0].val->loss));
+}
+
+void expect_error(const std::string& text, const std::string& expected) {
+  const auto history = parse_run_history(text, "m.jsonl");
+  ASSERT_FALSE(history) << "accepted: " << text;
+  EXPECT_EQ(history.error().rfind(expected, 0), 0u) << history.error();
+}
+
+TEST(RunHistory, MalformedLinesNameLineAndCause) {
+  expect_error("", "m.jsonl: no epoch records");
+  expect_error(record(0, false, 1.0) + "\n{\"epoch\": 1,", "m.jsonl:2: not valid JSON");
+  expect_error("[1, 2]", "m.jsonl:1: expected a JSON object");
+  std::string no_loss = record(0, false, 1.0);
+  no_loss.erase(no_loss.find("\"train_loss\""), no_loss.find("\"train_cls\"") - no_loss.find("\"train_loss\""));
+  expect_error(no_loss, "m.jsonl:1: missing key 'train_loss'");
+  std::string text_epoch = record(0, false, 1.0);
+  text_epoch.replace(text_epoch.find("\"epoch\":0"), 9, "\"epoch\":\"0\"");
+  expect_error(text_epoch, "m.jsonl:1: 'epoch' must be an integer");
+  std::string missing_val = record(0, true, 1.0);
+  missing_val.erase(missing_val.find(",\"val_mr_k\""), 14);
+  expect_error(missing_val, "m.jsonl:1: missing key 'val_mr_k'");
+  std::string bad_flag = record(0, false, 1.0);
+  bad_flag.replace(bad_flag.find("\"validated\":false"), 17, "\"validated\":0");
+  expect_error(bad_flag, "m.jsonl:1: 'validated' must be true or false");
+}
+
+TEST(RunHistory, ReadsARunFolder) {
+  const auto dir = jp::testing::make_temp_dir("jp-run");
+  const auto run = dir / "simpl_small";
+  std::filesystem::create_directories(run);
+  ASSERT_TRUE(write_file_atomic(run / "metrics.jsonl", record(0, true, 1.0) + "\n"));
+  const auto history = read_run_history(run);
+  ASSERT_TRUE(history) << history.error();
+  EXPECT_EQ(history->name, "simpl_small");
+  const auto missing = read_run_history(dir / "nope");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().find("nope"), std::string::npos);
+}
+
+TEST(CurvePlot, RendersSeveralRunsToPngAndSvg) {
+  std::string a;
+  std::string b;
+  for (int epoch = 0; epoch < 12; ++epoch) {
+    a += record(epoch, epoch % 2 == 1, 3.0 / (epoch + 1), epoch == 11) + "\n";
+    b += record(epoch, epoch % 3 == 2, 2.5 / (epoch + 1) + 0.2, epoch == 8) + "\n";
+  }
+  auto run_a = parse_run_history(a, "a");
+  auto run_b = parse_run_history(b, "b");
+  ASSERT_TRUE(run_a && run_b);
+  const std::vector<RunHistory> runs = {*run_a, *run_b};
+  const auto dir = jp::testing::make_temp_dir("jp-curves");
+  ASSERT_TRUE(render_run_curves(dir / "curves.png", runs, {1200, 800}));
+  const auto png = jp::testing::decode_png(dir / "curves.png");
+  ASSERT_TRUE(png);
+  EXPECT_EQ(png->width, 1200);
+  EXPECT_EQ(png->height, 800);
+  ASSERT_TRUE(render_run_curves(dir / "curves.svg", runs));
+  EXPECT_TRUE(std::filesystem::file_size(dir / "curves.svg") > 1000);
+  const auto bad = render_run_curves(dir / "curves.gif", runs);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.message().find("curves.gif"), std::string::npos);
+}
+
+TEST(CurvePlot, RunWithoutValidationStillDraws) {
+  const auto run = parse_run_history(record(0, false, 1.0) + "\n" + record(1, false, 0.8), "r");
+  ASSERT_TRUE(run);
+  auto canvas = Canvas::image(900, 600);
+  ASSERT_TRUE(canvas);
+  draw_run_curves(*canvas, std::span<const RunHistory>(&*run, 1));
+  EXPECT_TRUE(canvas->finish());
+}
+
+}  // namespace
+}  // namespace jp::render
