@@ -26,9 +26,10 @@ if(JP_WITH_TORCH)
 
   # One precompiled <torch/torch.h> shared by every torch target (REUSE_FROM): a torch PCH
   # costs about a minute and a gigabyte per target, which dominated the CI build when each
-  # test had its own. All users compile position-independent so the PCH stays valid.
+  # test had its own. Libraries and executables all use the compiler's default code model
+  # (no POSITION_INDEPENDENT_CODE, which would mix -fPIC and -fPIE), so the PCH stays valid
+  # (-Winvalid-pch reports otherwise).
   add_library(jp_torch_pch OBJECT ${PROJECT_SOURCE_DIR}/cmake/torch_pch.cpp)
   target_link_libraries(jp_torch_pch PRIVATE jp_torch jp_warnings)
-  set_target_properties(jp_torch_pch PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_precompile_headers(jp_torch_pch PRIVATE <torch/torch.h>)
 endif()
