@@ -1,8 +1,15 @@
 // `jointpred preprocess --data DIR --out CACHE [--threads N]`: the SIMPL preprocessing of a whole
 // AV2 tree into the scene cache (data/scene_cache.h), in parallel (each worker thread does whole
 // scenarios), with a progress bar and a summary; broken scenarios are skipped with the reason.
-// `jointpred preprocess --data DIR --export-pt OUT_DIR`: one <id>.pt (golden key layout, torch
-// zip format) and <id>.json per scenario instead.
+// `jointpred preprocess --data DIR --export-pt OUT_DIR [--checkpoint CKPT]`: one <id>.pt (golden
+// key layout, torch zip format) and <id>.json per scenario instead; with a checkpoint (SIMPL
+// reference .ckpt, plain {name: tensor} .pt, or our own training checkpoint) also the eval-mode
+// model outputs out_cls, out_reg, out_vel, out_param (golden/README.md, stage 4).
+// --threads N is the worker count and, together, torch's intra-op and OpenBLAS's thread count
+// (jp::models::set_num_threads); the model forward is serialised across workers so the two
+// pools never multiply (design.md §4).
+#include <c10/core/InferenceMode.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -17,9 +24,14 @@
 #include "jp/cli/command.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
+#include "jp/data/collate.h"
 #include "jp/data/pt_export.h"
 #include "jp/data/scene_cache.h"
+#include "jp/data/scene_tensors.h"
+#include "jp/models/simpl/simpl_model.h"
+#include "jp/models/threads.h"
 #include "jp/scene/simpl_scene.h"
+#include "jp/train/checkpoint.h"
 
 namespace jp::cli {
 
@@ -29,13 +41,58 @@ struct PreprocessOptions {
   std::string data;             // AV2 tree, split folder or scenario folder
   std::string out;              // cache folder (exclusive with export_pt)
   std::string export_pt;        // folder for <id>.pt / <id>.json
-  std::string checkpoint;       // model outputs in the export (needs the models module)
-  int threads = 0;              // 0: hardware concurrency
+  std::string checkpoint;       // with export_pt: add the model outputs of this checkpoint
+  int threads = 0;              // workers and torch/OpenBLAS threads; 0: hardware concurrency
   int scenes_per_shard = 256;   // cache shard size
   bool fix_far_filter = false;  // SceneOptions::far_filter_observed_steps_only (quirk 8B.2)
   std::string degenerate_lanes = "fallback";  // DegenerateLanePolicy
   std::string future_mode = "auto";           // FutureMode
 };
+
+// The SIMPL model of a checkpoint, in eval mode, shared by the workers.
+class SceneModel {
+ public:
+  explicit SceneModel(models::SimplModel model) : model_(std::move(model)) {}
+
+  // out_cls [N_a, K], out_reg / out_vel [N_a, K, T, 2], out_param [N_a, K, P, 2]: the golden
+  // stage-4 keys, actor frames. One forward at a time (see the file comment).
+  // A scene the model rejects (a broken contract, e.g. no lane tokens) is an error, so that the
+  // scenario is skipped with the reason instead of ending the run.
+  Expected<std::vector<std::pair<std::string, torch::Tensor>>> outputs(
+      const scene::SimplScene& scene) {
+    try {
+      const std::vector<data::SceneTensors> one = {data::to_scene_tensors(scene)};
+      const data::SceneBatch batch = data::collate_inputs(one);
+      std::lock_guard<std::mutex> lock(mutex_);
+      c10::InferenceMode inference;  // thread-local: set in the calling worker
+      const models::ModelOutput out = model_->forward(batch);
+      return std::vector<std::pair<std::string, torch::Tensor>>{
+          {"out_cls", out.probs.contiguous()},
+          {"out_reg", out.trajectories.contiguous()},
+          {"out_vel", out.velocities.contiguous()},
+          {"out_param", out.control_points.contiguous()}};
+    } catch (const c10::Error& error) {
+      return Error{"model forward: " + std::string(error.what_without_backtrace())};
+    } catch (const std::exception& error) {
+      return Error{"model forward: " + std::string(error.what())};
+    }
+  }
+
+ private:
+  std::mutex mutex_;
+  models::SimplModel model_;
+};
+
+std::unique_ptr<SceneModel> load_scene_model(const std::string& path) {
+  auto state = train::read_state_dict_file(path);
+  if (!state) throw CommandError(state.error());
+  models::SimplModel model;
+  if (Status status = train::load_state_dict(*model, *state, path); !status) {
+    throw CommandError(status.message());
+  }
+  model->eval();
+  return std::make_unique<SceneModel>(std::move(model));
+}
 
 struct Skip {
   std::string what;    // scenario id or folder
@@ -48,11 +105,6 @@ int run_preprocess(const PreprocessOptions& options) {
   }
   if (!options.checkpoint.empty()) {
     if (options.export_pt.empty()) throw CommandError("preprocess: --checkpoint needs --export-pt");
-    // TODO(models): run the SIMPL model (src/jp/models) on each scene and add out_cls, out_reg,
-    // out_vel and out_param to the export once that module exists.
-    throw CommandError(
-        "preprocess: --checkpoint (model outputs) is not available in this build: "
-        "the SIMPL model module (src/jp/models) is not part of it yet");
   }
   scene::SceneOptions scene_options;
   scene_options.far_filter_observed_steps_only = options.fix_far_filter;
@@ -65,6 +117,8 @@ int run_preprocess(const PreprocessOptions& options) {
   if (Status status = scene_options.validate(); !status) throw CommandError(status.message());
 
   const auto start = std::chrono::steady_clock::now();
+  std::unique_ptr<SceneModel> model;
+  if (!options.checkpoint.empty()) model = load_scene_model(options.checkpoint);
   auto index = av2::discover_dataset(options.data);
   if (!index) throw CommandError(index.error());
   const std::vector<av2::ScenarioFiles>& scenarios = index->scenarios;
@@ -88,6 +142,7 @@ int run_preprocess(const PreprocessOptions& options) {
       1, std::min<int64_t>(options.threads > 0 ? options.threads
                                                : std::max(1u, std::thread::hardware_concurrency()),
                            std::max<int64_t>(total, 1))));
+  models::set_num_threads(num_threads);
   log::info("preprocess: {} scenarios from {} with {} threads ({})", total, options.data,
             num_threads, scene_options.to_string());
 
@@ -110,16 +165,24 @@ int run_preprocess(const PreprocessOptions& options) {
         if (!scene) {
           reason = scene.error();
         } else {
-          actors += scene->num_actors;
-          lanes += scene->num_lanes;
-          Status status = writer ? writer->add(i, data::encode_cache_record(*scene))
-                                 : data::export_scene_files(*scene, options.export_pt);
-          if (!status) {
+          Status status;
+          if (writer) {
+            status = writer->add(i, data::encode_cache_record(*scene));
+          } else if (!model) {
+            status = data::export_scene_files(*scene, options.export_pt);
+          } else if (auto outputs = model->outputs(*scene); !outputs) {
+            reason = outputs.error();
+          } else {
+            status = data::export_scene_files(*scene, options.export_pt, *outputs);
+          }
+          if (reason.empty() && !status) {
             // An output failure (disk full, permissions) is fatal, not a scenario skip.
             std::lock_guard<std::mutex> lock(mutex);
             if (fatal.empty()) fatal = status.message();
             next = total;
-          } else {
+          } else if (reason.empty()) {
+            actors += scene->num_actors;
+            lanes += scene->num_lanes;
             ++done_ok;
           }
         }
@@ -181,11 +244,12 @@ Command add_preprocess_command(CLI::App& root) {
   command.app->add_option("--export-pt", options->export_pt,
                           "write <id>.pt (golden tensor layout) and <id>.json per scenario here");
   command.app->add_option("--checkpoint", options->checkpoint,
-                          "with --export-pt: add model outputs (not available in this build)");
-  command.app->add_option("--threads", options->threads, "worker threads (0: all cores)")
-      ->check(CLI::NonNegativeNumber);
+                          "with --export-pt: add the eval-mode SIMPL outputs out_cls, out_reg, out_vel, "
+                          "out_param of this checkpoint (.ckpt, plain .pt or ours)");
+  command.app->add_option("--threads", options->threads, "worker threads, also torch intra-op and OpenBLAS threads (0: all cores)")
+      ->check(CLI::Range(0, 1024));
   command.app->add_option("--shard-size", options->scenes_per_shard, "scenarios per cache shard")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 1 << 20));
   command.app->add_flag("--fix-far-filter", options->fix_far_filter,
                         "far-from-map test on observed steps only (fixes reference quirk 8B.2)");
   command.app
