@@ -10,7 +10,6 @@
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/data/scene_cache.h"
-#include "jp/scene/simpl_scene.h"
 
 namespace jp::data {
 
@@ -19,25 +18,31 @@ bool is_scene_cache(const std::filesystem::path& dir) {
   return std::filesystem::is_regular_file(dir / kCacheManifestName, ec);
 }
 
-Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
-                                              const std::filesystem::path& out_dir,
-                                              const CacheBuildOptions& options) {
+int preprocess_threads(const CacheBuildOptions& options, int64_t total) {
+  const int64_t hardware = std::max(1u, std::thread::hardware_concurrency());
+  return static_cast<int>(std::clamp<int64_t>(options.threads > 0 ? options.threads : hardware, 1,
+                                              std::max<int64_t>(total, 1)));
+}
+
+Expected<CacheBuildSummary> preprocess_scenes(const av2::DatasetIndex& index,
+                                              const CacheBuildOptions& options,
+                                              const SceneSink& on_scene, const SkipSink& on_skip) {
   JP_RETURN_IF_ERROR(options.scene.validate());
   const auto start = std::chrono::steady_clock::now();
   const auto& scenarios = index.scenarios;
   const int64_t total = static_cast<int64_t>(scenarios.size());
   CacheBuildSummary summary;
   for (const auto& s : index.skipped) summary.skipped.push_back({s.path.string(), s.error});
-  JP_ASSIGN_OR_RETURN(auto writer, CacheWriter::create(out_dir, options.scene, total,
-                                                       options.scenes_per_shard));
-  const int64_t hardware = std::max(1u, std::thread::hardware_concurrency());
-  const int threads = static_cast<int>(
-      std::clamp<int64_t>(options.threads > 0 ? options.threads : hardware, 1,
-                          std::max<int64_t>(total, 1)));
+  const int threads = preprocess_threads(options, total);
 
   std::atomic<int64_t> next{0}, written{0}, actors{0}, lanes{0};
   std::mutex mutex;  // summary.skipped, fatal
   std::string fatal;
+  auto fail = [&](const Status& status) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (fatal.empty()) fatal = status.message();
+    next = total;
+  };
   std::unique_ptr<Progress> progress;
   if (options.show_progress) progress = std::make_unique<Progress>("preprocess", total);
   const auto worker = [&] {
@@ -50,23 +55,26 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
       } else if (auto built = scene::build_simpl_scene(loaded->scenario, loaded->map, options.scene);
                  !built) {
         reason = built.error();
-      } else if (Status status = writer->add(i, encode_cache_record(*built)); !status) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (fatal.empty()) fatal = status.message();
-        next = total;
       } else {
-        ++written;
-        actors += built->num_actors;
-        lanes += built->num_lanes;
+        SinkResult result = on_scene(i, files, *built);
+        if (!result.fatal) {
+          fail(result.fatal);
+        } else if (!result.skip_reason.empty()) {
+          reason = std::move(result.skip_reason);
+        } else {
+          ++written;
+          actors += built->num_actors;
+          lanes += built->num_lanes;
+        }
       }
       if (!reason.empty()) {
         log::warn("skipping {}: {}", files.scenario_id, reason);
-        Status status = writer->skip(i, files.scenario_id, reason);
-        std::lock_guard<std::mutex> lock(mutex);
-        summary.skipped.push_back({files.scenario_id, reason});
-        if (!status && fatal.empty()) {
-          fatal = status.message();
-          next = total;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          summary.skipped.push_back({files.scenario_id, reason});
+        }
+        if (on_skip) {
+          if (Status status = on_skip(i, files, reason); !status) fail(status);
         }
       }
       if (progress) progress->advance();
@@ -77,11 +85,31 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
   for (auto& thread : pool) thread.join();
   if (progress) progress->finish();
   if (!fatal.empty()) return Error(fatal);
-  JP_RETURN_IF_ERROR(writer->finish());
   summary.scenes = written;
   summary.actors = actors;
   summary.lane_tokens = lanes;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
+                                              const std::filesystem::path& out_dir,
+                                              const CacheBuildOptions& options) {
+  JP_RETURN_IF_ERROR(options.scene.validate());
+  JP_ASSIGN_OR_RETURN(auto writer,
+                      CacheWriter::create(out_dir, options.scene,
+                                          static_cast<int64_t>(index.scenarios.size()),
+                                          options.scenes_per_shard));
+  auto summary = preprocess_scenes(
+      index, options,
+      [&](int64_t sequence, const av2::ScenarioFiles&, const scene::SimplScene& scene) {
+        return SinkResult{{}, writer->add(sequence, encode_cache_record(scene))};
+      },
+      [&](int64_t sequence, const av2::ScenarioFiles& files, const std::string& reason) {
+        return writer->skip(sequence, files.scenario_id, reason);
+      });
+  if (!summary) return summary;
+  JP_RETURN_IF_ERROR(writer->finish());
   return summary;
 }
 

@@ -1,17 +1,20 @@
-// Preprocesses a discovered AV2 data set into a scene cache (scene_cache.h) with worker threads:
-// each worker loads, builds and encodes whole scenarios; broken ones are skipped with the reason
-// and recorded in the manifest; an output failure (disk full, permissions) is fatal. Used by
-// `jointpred preprocess --out`, by `train` when given raw AV2 data, and by `demo`.
+// Preprocessing a discovered AV2 data set with worker threads: each worker loads and builds whole
+// scenarios (SIMPL scenes) and hands them to a sink; broken scenarios are skipped with the
+// reason; an output failure (disk full, permissions) is fatal. build_scene_cache writes the
+// scene cache (scene_cache.h) this way: `jointpred preprocess --out`, `train` given raw AV2 data,
+// and `demo`; `preprocess --export-pt` uses the same loop with its own sink.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "jp/av2/dataset.h"
 #include "jp/core/status.h"
 #include "jp/scene/scene_options.h"
+#include "jp/scene/simpl_scene.h"
 
 namespace jp::data {
 
@@ -33,6 +36,27 @@ struct CacheBuildSummary {
   std::vector<Skip> skipped;  // discovery skips and scenarios that failed to load or build
   double seconds = 0;
 };
+
+// What a sink makes of one built scene: nothing (done), a skip of this scenario with a reason
+// (e.g. a model that rejects it), or a fatal error that stops the run.
+struct SinkResult {
+  std::string skip_reason;  // non-empty: skip the scenario
+  Status fatal;             // error: stop everything
+};
+// Called from worker threads, once per scenario in any order; `sequence` = discovery order.
+using SceneSink = std::function<SinkResult(int64_t sequence, const av2::ScenarioFiles& files,
+                                           const scene::SimplScene& scene)>;
+// Told about every skipped scenario (after the skip is logged); a failure is fatal.
+using SkipSink = std::function<Status(int64_t sequence, const av2::ScenarioFiles& files,
+                                      const std::string& reason)>;
+
+// The worker loop; `threads` 0: all cores (never more than there are scenarios).
+Expected<CacheBuildSummary> preprocess_scenes(const av2::DatasetIndex& index,
+                                              const CacheBuildOptions& options,
+                                              const SceneSink& on_scene,
+                                              const SkipSink& on_skip = {});
+// The worker count preprocess_scenes uses for `total` scenarios.
+int preprocess_threads(const CacheBuildOptions& options, int64_t total);
 
 Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
                                               const std::filesystem::path& out_dir,

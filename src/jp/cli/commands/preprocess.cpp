@@ -25,6 +25,7 @@
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/data/collate.h"
+#include "jp/data/cache_builder.h"
 #include "jp/data/pt_export.h"
 #include "jp/data/scene_cache.h"
 #include "jp/data/scene_tensors.h"
@@ -94,11 +95,6 @@ std::unique_ptr<SceneModel> load_scene_model(const std::string& path) {
   return std::make_unique<SceneModel>(std::move(model));
 }
 
-struct Skip {
-  std::string what;    // scenario id or folder
-  std::string reason;  // one line
-};
-
 int run_preprocess(const PreprocessOptions& options) {
   if (options.out.empty() == options.export_pt.empty()) {
     throw CommandError("preprocess: give exactly one of --out CACHE and --export-pt OUT_DIR");
@@ -116,117 +112,50 @@ int run_preprocess(const PreprocessOptions& options) {
                                                                    : scene::FutureMode::kAuto;
   if (Status status = scene_options.validate(); !status) throw CommandError(status.message());
 
-  const auto start = std::chrono::steady_clock::now();
   std::unique_ptr<SceneModel> model;
   if (!options.checkpoint.empty()) model = load_scene_model(options.checkpoint);
   auto index = av2::discover_dataset(options.data);
   if (!index) throw CommandError(index.error());
-  const std::vector<av2::ScenarioFiles>& scenarios = index->scenarios;
-  const int64_t total = static_cast<int64_t>(scenarios.size());
-  std::vector<Skip> skipped;
-  for (const auto& s : index->skipped) skipped.push_back({s.path.string(), s.error});
+  const int64_t total = static_cast<int64_t>(index->scenarios.size());
 
-  std::unique_ptr<data::CacheWriter> writer;
-  if (!options.out.empty()) {
-    auto created =
-        data::CacheWriter::create(options.out, scene_options, total, options.scenes_per_shard);
-    if (!created) throw CommandError(created.error());
-    writer = std::move(created).value();
-  } else {
-    std::error_code ec;
-    std::filesystem::create_directories(options.export_pt, ec);
-    if (ec) throw CommandError(options.export_pt + ": cannot create (" + ec.message() + ")");
-  }
-
-  const int num_threads = static_cast<int>(std::max<int64_t>(
-      1, std::min<int64_t>(options.threads > 0 ? options.threads
-                                               : std::max(1u, std::thread::hardware_concurrency()),
-                           std::max<int64_t>(total, 1))));
+  data::CacheBuildOptions build;
+  build.scene = scene_options;
+  build.threads = options.threads;
+  build.scenes_per_shard = options.scenes_per_shard;
+  const int num_threads = data::preprocess_threads(build, total);
+  // Workers run the model one scene at a time: torch and OpenBLAS get the same count.
   models::set_num_threads(num_threads);
   log::info("preprocess: {} scenarios from {} with {} threads ({})", total, options.data,
             num_threads, scene_options.to_string());
 
-  std::atomic<int64_t> next{0};
-  std::atomic<int64_t> done_ok{0};
-  std::atomic<int64_t> actors{0};
-  std::atomic<int64_t> lanes{0};
-  std::mutex mutex;  // skipped, fatal
-  std::string fatal;
-  Progress progress("preprocess", total);
-  const auto worker = [&] {
-    for (int64_t i = next++; i < total; i = next++) {
-      const av2::ScenarioFiles& files = scenarios[i];
-      std::string reason;
-      auto loaded = av2::load_scenario(files);
-      if (!loaded) {
-        reason = loaded.error();
-      } else {
-        auto scene = scene::build_simpl_scene(loaded->scenario, loaded->map, scene_options);
-        if (!scene) {
-          reason = scene.error();
-        } else {
-          Status status;
-          if (writer) {
-            status = writer->add(i, data::encode_cache_record(*scene));
-          } else if (!model) {
-            status = data::export_scene_files(*scene, options.export_pt);
-          } else if (auto outputs = model->outputs(*scene); !outputs) {
-            reason = outputs.error();
-          } else {
-            status = data::export_scene_files(*scene, options.export_pt, *outputs);
-          }
-          if (reason.empty() && !status) {
-            // An output failure (disk full, permissions) is fatal, not a scenario skip.
-            std::lock_guard<std::mutex> lock(mutex);
-            if (fatal.empty()) fatal = status.message();
-            next = total;
-          } else if (reason.empty()) {
-            actors += scene->num_actors;
-            lanes += scene->num_lanes;
-            ++done_ok;
-          }
-        }
-      }
-      if (!reason.empty()) {
-        log::warn("skipping {}: {}", files.scenario_id, reason);
-        {
-          std::lock_guard<std::mutex> lock(mutex);
-          skipped.push_back({files.scenario_id, reason});
-        }
-        if (writer) {
-          if (Status status = writer->skip(i, files.scenario_id, reason); !status) {
-            std::lock_guard<std::mutex> lock(mutex);
-            if (fatal.empty()) fatal = status.message();
-            next = total;
-          }
-        }
-      }
-      progress.advance();
-    }
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(num_threads);
-  for (int t = 0; t < num_threads; ++t) pool.emplace_back(worker);
-  for (auto& thread : pool) thread.join();
-  progress.finish();
-  if (!fatal.empty()) throw CommandError(fatal);
-  if (writer) {
-    if (Status status = writer->finish(); !status) throw CommandError(status.message());
+  Expected<data::CacheBuildSummary> summary = Error("unset");
+  if (!options.out.empty()) {
+    summary = data::build_scene_cache(*index, options.out, build);
+  } else {
+    std::error_code ec;
+    std::filesystem::create_directories(options.export_pt, ec);
+    if (ec) throw CommandError(options.export_pt + ": cannot create (" + ec.message() + ")");
+    summary = data::preprocess_scenes(
+        *index, build,
+        [&](int64_t, const av2::ScenarioFiles&, const scene::SimplScene& scene) -> data::SinkResult {
+          if (!model) return {{}, data::export_scene_files(scene, options.export_pt)};
+          auto outputs = model->outputs(scene);
+          if (!outputs) return {outputs.error(), {}};  // the model rejects this scene: a skip
+          return {{}, data::export_scene_files(scene, options.export_pt, *outputs)};
+        });
   }
-
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const int64_t ok = done_ok.load();
+  if (!summary) throw CommandError(summary.error());
+  const int64_t ok = summary->scenes;
   std::printf(
       "preprocessed %ld of %ld scenarios in %.2f s (%.2f ms per scenario per thread, %d "
       "threads): %ld actors, %ld lane tokens -> %s\n",
-      static_cast<long>(ok), static_cast<long>(total), seconds,
-      ok > 0 ? 1e3 * seconds * num_threads / static_cast<double>(ok) : 0.0, num_threads,
-      static_cast<long>(actors.load()), static_cast<long>(lanes.load()),
-      (writer ? options.out : options.export_pt).c_str());
-  if (!skipped.empty()) {
-    std::printf("skipped %zu:\n", skipped.size());
-    for (const auto& s : skipped) std::printf("  %s: %s\n", s.what.c_str(), s.reason.c_str());
+      static_cast<long>(ok), static_cast<long>(total), summary->seconds,
+      ok > 0 ? 1e3 * summary->seconds * num_threads / static_cast<double>(ok) : 0.0, num_threads,
+      static_cast<long>(summary->actors), static_cast<long>(summary->lane_tokens),
+      (options.out.empty() ? options.export_pt : options.out).c_str());
+  if (!summary->skipped.empty()) {
+    std::printf("skipped %zu:\n", summary->skipped.size());
+    for (const auto& s : summary->skipped) std::printf("  %s: %s\n", s.what.c_str(), s.reason.c_str());
   }
   return ok > 0 || total == 0 ? 0 : 1;
 }
