@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 
@@ -117,17 +118,11 @@ joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
       // Not a model actor: constant velocity from the last observed state, equal probabilities.
       log::warn("{}: scored track {} is not a model actor; constant-velocity forecast",
                 scenario.scenario_id, scored[static_cast<size_t>(a)]->track_id);
-      const av2::ObjectState* last = nullptr;
-      for (const auto& state : scored[static_cast<size_t>(a)]->states) {
-        if (state.timestep <= av2::kCurrentStep) last = &state;
-      }
+      std::vector<double> cv(static_cast<size_t>(steps * 2), 0.0);
+      if (steps == av2::kNumFutureSteps) constant_velocity_track(*scored[static_cast<size_t>(a)], cv.data());
       for (int64_t k = 0; k < modes; ++k) {
         marginal.probs[static_cast<size_t>(a * modes + k)] = 1.0 / static_cast<double>(modes);
-        for (int64_t t = 0; t < steps; ++t) {
-          const double dt = (last ? av2::kCurrentStep - last->timestep : 0) * 0.1 + 0.1 * (t + 1);
-          out[(k * steps + t) * 2] = last ? last->x_W + last->vx_W * dt : 0.0;
-          out[(k * steps + t) * 2 + 1] = last ? last->y_W + last->vy_W * dt : 0.0;
-        }
+        std::copy(cv.begin(), cv.end(), out + k * steps * 2);
       }
       continue;
     }
@@ -140,6 +135,32 @@ joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
   }
   if (steps == av2::kNumFutureSteps) marginal.gt = scored_ground_truth(scenario);
   return marginal;
+}
+
+bool constant_velocity_track(const av2::Track& track, double* out_W) {
+  const av2::ObjectState* last = nullptr;
+  for (const auto& state : track.states) {
+    if (state.timestep <= av2::kCurrentStep) last = &state;
+  }
+  for (int t = 0; t < av2::kNumFutureSteps; ++t) {
+    const double dt = last ? (av2::kNumObservedSteps + t - last->timestep) / av2::kStepHz : 0.0;
+    out_W[2 * t] = last ? last->x_W + last->vx_W * dt : 0.0;
+    out_W[2 * t + 1] = last ? last->y_W + last->vy_W * dt : 0.0;
+  }
+  return last != nullptr;
+}
+
+eval::Forecast constant_velocity_forecast(const av2::Scenario& scenario) {
+  std::vector<std::string> ids;
+  for (const auto* track : scenario.scored_tracks()) ids.push_back(track->track_id);
+  auto forecast = eval::make_forecast(scenario.scenario_id, ids, 1);
+  const auto scored = scenario.scored_tracks();
+  for (size_t a = 0; a < scored.size(); ++a) {
+    constant_velocity_track(*scored[a], forecast.trajectory(0, static_cast<int>(a)).data());
+  }
+  forecast.probs = {1.0};
+  forecast.gt = scored_ground_truth(scenario);
+  return forecast;
 }
 
 std::vector<models::ModelOutput> run_model(models::SimplModel& model,

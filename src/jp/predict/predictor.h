@@ -50,6 +50,15 @@ void actor_to_city(const float* traj_A, int64_t num_points, double ctr_x, double
 // for the test split.
 std::optional<eval::GroundTruth> scored_ground_truth(const av2::Scenario& scenario);
 
+// Constant-velocity extrapolation of one track from its last observed state (timestep <= 49)
+// over the 60 future steps, city frame: out_W is [60, 2]. A track without an observed state
+// gets zeros and `false`.
+bool constant_velocity_track(const av2::Track& track, double* out_W);
+
+// The constant-velocity baseline of a scenario: one world (probability 1) holding every scored
+// track's extrapolation, with the ground truth when the scenario has a future.
+eval::Forecast constant_velocity_forecast(const av2::Scenario& scenario);
+
 // Runs the model over scenes in batches (inference mode) and returns each scene's output.
 std::vector<models::ModelOutput> run_model(models::SimplModel& model,
                                            std::span<const data::SceneTensors> scenes,

@@ -2,8 +2,13 @@
 // command. Runs the pipeline end to end on a small synthetic data set, in process:
 //   1. synth    generate N AV2-format scenarios into DIR/data (train / val / test)
 //   2. inspect  load every scenario back through the AV2 reader and total what is there
+//   3. train    (torch builds) a small SIMPL (configs/simpl_small.yaml values) on train/, DIR/run
+//   4. evaluate (torch builds) predict val/ and score it: marginal recombination vs naive worlds
+//   5. render   (torch + render builds) the predicted worlds of one val scene and the training
+//               curves as PNG figures
 // and prints a short report. Each stage is one function over the shared DemoContext; later
 // stages (preprocess, train, evaluate, render) append themselves to demo_stages().
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <chrono>
@@ -12,6 +17,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -20,6 +26,19 @@
 #include "jp/cli/command.h"
 #include "jp/core/log.h"
 #include "jp/synth/dataset_writer.h"
+#ifdef JP_WITH_TORCH
+#include "jp/data/cache_builder.h"
+#include "jp/eval/forecast_json.h"
+#include "jp/eval/metrics.h"
+#include "jp/predict/predict_dataset.h"
+#include "jp/predict/predictor.h"
+#include "jp/train/trainer.h"
+#endif
+#if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
+#include "jp/render/curve_plot.h"
+#include "jp/render/run_history.h"
+#include "jp/render/scene_figure.h"
+#endif
 
 namespace jp::cli {
 
@@ -30,6 +49,7 @@ struct DemoOptions {
   std::string scenarios = "40";  // synthetic scenarios over train / val / test
   std::string seed = "1";
   std::string threads = "1";
+  std::string epochs = "4";      // training epochs (torch builds)
 };
 
 // What the stages share: options in, each stage's results out for the ones after it.
@@ -40,6 +60,11 @@ struct DemoContext {
   uint64_t seed = 1;
   int threads = 1;
   synth::DatasetSummary synth_summary;  // filled by the synth stage
+  int64_t epochs = 4;                   // training epochs (torch builds)
+  std::filesystem::path run_dir;        // <work_dir>/run, filled by the train stage
+#ifdef JP_WITH_TORCH
+  std::vector<eval::Forecast> recombined;  // val forecasts (recombination), evaluate stage
+#endif
 };
 
 struct DemoStage {
@@ -123,11 +148,131 @@ std::vector<std::string> run_inspect_stage(DemoContext& context) {
   return lines;
 }
 
+#ifdef JP_WITH_TORCH
+// The small CPU configuration of configs/simpl_small.yaml, embedded so that the demo runs from
+// any folder.
+train::TrainConfig demo_train_config(const DemoContext& context) {
+  auto config = train::load_train_config(
+      "", {"model.d_embed=32", "model.n_scene_layer=2", "model.n_scene_head=4",
+           "optim.lr=2e-3", "optim.decay_epoch=" + std::to_string(std::max<int64_t>(1, context.epochs - 1)),
+           "optim.lr_decayed=5e-4", "run.batch_size=4", "run.seed=" + std::to_string(context.seed),
+           "run.epochs=" + std::to_string(context.epochs), "run.threads=0"});
+  if (!config) throw CommandError("demo: " + config.error());
+  return *config;
+}
+
+std::vector<std::string> run_train_stage(DemoContext& context) {
+  context.run_dir = context.work_dir / "run";
+  std::error_code ec;
+  std::filesystem::remove_all(context.run_dir, ec);  // a demo always starts a fresh run
+  const auto data_root = context.data_dir;
+  data::CacheBuildOptions cache_options;
+  cache_options.show_progress = false;
+  train::Trainer::Data data;
+  for (const char* split : {"train", "val"}) {
+    auto index = av2::discover_dataset(data_root / split);
+    if (!index) throw CommandError("demo: " + index.error());
+    const auto cache = context.run_dir / "cache" / split;
+    auto built = data::build_scene_cache(*index, cache, cache_options);
+    if (!built) throw CommandError("demo: " + built.error());
+    (std::string(split) == "train" ? data.train_cache : data.val_cache) = cache;
+  }
+  auto trainer = train::Trainer::create(demo_train_config(context), data, context.run_dir, false);
+  if (!trainer) throw CommandError("demo: " + trainer.error());
+  auto summary = (*trainer)->run();
+  if (!summary) throw CommandError("demo: " + summary.error());
+  const auto& first = summary->history.front();
+  const auto& last = summary->history.back();
+  return {
+      fmt::format("SIMPL D=32, 2 SFT layers, K=6, {} epochs on {} scenes -> {}", context.epochs,
+                  last.train_scenes, context.run_dir.string()),
+      fmt::format("train loss {:.3f} -> {:.3f}; val brier-minFDE6 {:.3f} -> {:.3f}",
+                  first.train_loss, last.train_loss, first.val.brier_fde_k, last.val.brier_fde_k),
+  };
+}
+
+std::vector<std::string> run_evaluate_stage(DemoContext& context) {
+  std::vector<std::string> lines;
+  for (const auto assembly : {joint::WorldAssembly::kRecombine, joint::WorldAssembly::kNaive}) {
+    predict::PredictOptions options;
+    options.checkpoint = context.run_dir / train::kBestCheckpointName;
+    options.data = context.data_dir / "val";
+    options.worlds = assembly;
+    options.show_progress = false;
+    auto predicted = predict::predict_dataset(options);
+    if (!predicted) throw CommandError("demo: " + predicted.error());
+    const auto file = context.work_dir / fmt::format("predictions_{}.json", joint::to_string(assembly));
+    if (Status status = eval::write_forecasts_json(file, predicted->forecasts); !status) {
+      throw CommandError("demo: " + status.message());
+    }
+    if (assembly == joint::WorldAssembly::kRecombine) context.recombined = predicted->forecasts;
+    auto metrics = eval::evaluate_forecasts(predicted->forecasts);
+    if (!metrics) throw CommandError("demo: " + metrics.error());
+    const auto& m = metrics->aggregate;
+    lines.push_back(fmt::format(
+        "{:<9} worlds: minSADE {:.3f}  minSFDE {:.3f}  actorMR {:.3f}  actorCR {:.3f} | focal "
+        "minFDE {:.3f} MR {:.3f}  ({} scenarios -> {})",
+        joint::to_string(assembly), m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.min_fde,
+        m.miss_rate, m.num_scenarios, file.string()));
+  }
+  // The constant-velocity baseline on the same scenes, for scale.
+  auto index = av2::discover_dataset(context.data_dir / "val");
+  if (!index) throw CommandError("demo: " + index.error());
+  std::vector<eval::Forecast> cv;
+  for (const auto& files : index->scenarios) {
+    auto scenario = av2::Scenario::load(files.scenario_path);
+    if (scenario && scenario->has_future()) cv.push_back(predict::constant_velocity_forecast(*scenario));
+  }
+  if (auto metrics = eval::evaluate_forecasts(cv); metrics) {
+    const auto& m = metrics->aggregate;
+    lines.push_back(fmt::format(
+        "{:<9} (1 world): minSADE {:.3f}  minSFDE {:.3f}  actorMR {:.3f}  actorCR {:.3f} | focal "
+        "minFDE {:.3f} MR {:.3f}  (a short CPU demo run; train longer for real numbers)",
+        "const-vel", m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.min_fde, m.miss_rate));
+  }
+  return lines;
+}
+#endif
+
+#if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
+std::vector<std::string> run_render_stage(DemoContext& context) {
+  if (context.recombined.empty()) throw CommandError("demo: no forecasts to draw");
+  // The val scene with the most scored actors: the most to look at.
+  const eval::Forecast* chosen = &context.recombined.front();
+  for (const auto& f : context.recombined) {
+    if (f.num_actors() > chosen->num_actors()) chosen = &f;
+  }
+  auto index = av2::discover_dataset(context.data_dir / "val" / chosen->scenario_id);
+  if (!index) throw CommandError("demo: " + index.error());
+  auto loaded = av2::load_scenario(index->scenarios.front());
+  if (!loaded) throw CommandError("demo: " + loaded.error());
+  const auto figure = context.work_dir / "worlds.png";
+  auto layout = render::render_scene_figure(figure, loaded->scenario, loaded->map, chosen);
+  if (!layout) throw CommandError("demo: " + layout.error());
+  auto history = render::read_run_history(context.run_dir);
+  if (!history) throw CommandError("demo: " + history.error());
+  const auto curves = context.work_dir / "curves.png";
+  if (Status status = render::render_run_curves(curves, std::span(&*history, 1)); !status) {
+    throw CommandError("demo: " + status.message());
+  }
+  return {fmt::format("{} worlds of scenario {} ({} scored actors) -> {}", chosen->num_worlds,
+                      chosen->scenario_id, chosen->num_actors(), figure.string()),
+          "training curves -> " + curves.string()};
+}
+#endif
+
 // The demo's stages in order. Later pipeline stages are appended here.
 std::vector<DemoStage> demo_stages() {
   return {
       {"synth", run_synth_stage},
       {"inspect", run_inspect_stage},
+#ifdef JP_WITH_TORCH
+      {"train", run_train_stage},
+      {"evaluate", run_evaluate_stage},
+#endif
+#if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
+      {"render", run_render_stage},
+#endif
   };
 }
 
@@ -151,6 +296,7 @@ int run_demo(const DemoOptions& options) {
   context.num_scenarios = parse_number_option<int64_t>("--scenarios", options.scenarios, 1, 100000);
   context.seed = parse_number_option<uint64_t>("--seed", options.seed, 0, UINT64_MAX);
   context.threads = parse_number_option<int>("--threads", options.threads, 1, 256);
+  context.epochs = parse_number_option<int64_t>("--epochs", options.epochs, 1, 1000);
 
   std::printf("jointpred demo in %s\n", context.work_dir.string().c_str());
   const auto t0 = std::chrono::steady_clock::now();
@@ -183,6 +329,8 @@ Command add_demo_command(CLI::App& root) {
       ->capture_default_str();
   command.app->add_option("--seed", options->seed, "generator seed")->capture_default_str();
   command.app->add_option("--threads", options->threads, "generation threads")
+      ->capture_default_str();
+  command.app->add_option("--epochs", options->epochs, "training epochs (torch builds)")
       ->capture_default_str();
   command.run = [options] { return run_demo(*options); };
   return command;

@@ -1,0 +1,115 @@
+// Training and joint-assembly cost next to the forward pass (1 thread: torch intra-op and
+// OpenBLAS via jp::models::set_num_threads(1)).
+//
+// BM_TrainStep/<N_a>/<N_l>: one optimisation step of the full-size SIMPL (D = 128, four SFT
+//   layers) on one scene with random inputs and targets: forward (train mode, factorised SFT
+//   path with autograd), SIMPL loss, backward, Adam step.
+// BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
+//   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
+//   marginal modes into 6 worlds; ratio = forward / recombination.
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <random>
+#include <vector>
+
+#include "jp/joint/recombination.h"
+#include "jp/losses/simpl_loss.h"
+#include "jp/models/simpl/simpl_model.h"
+#include "jp/models/threads.h"
+
+namespace {
+
+jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
+  torch::manual_seed(na * 1000 + nl);
+  jp::data::SceneBatch batch;
+  batch.actors = torch::randn({na, 14, 48});
+  batch.lanes = torch::randn({nl, 10, 16});
+  auto rpe = torch::rand({5, na + nl, na + nl}) * 2 - 1;
+  rpe[4] = torch::rand({na + nl, na + nl}) * 3;
+  batch.rpe = {rpe};
+  batch.num_actors = {na};
+  batch.num_lanes = {nl};
+  return batch;
+}
+
+jp::data::SceneTargets random_targets(int64_t na) {
+  jp::data::SceneTargets t;
+  t.pos_fut = torch::cumsum(torch::randn({na, 60, 2}) * 0.3 + 1.0, 1);
+  t.ang_fut = torch::nn::functional::normalize(torch::randn({na, 60, 2}),
+                                               torch::nn::functional::NormalizeFuncOptions().dim(-1));
+  t.vel_fut = torch::randn({na, 60, 2});
+  t.has_fut = torch::ones({na, 60}, torch::kBool);
+  t.train_mask = torch::ones({na}, torch::kBool);
+  t.yaw_loss_mask = torch::ones({na}, torch::kBool);
+  t.num_actors = {na};
+  return t;
+}
+
+void BM_TrainStep(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int64_t na = state.range(0), nl = state.range(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model;
+  model->train();
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
+  const auto batch = random_scene(na, nl);
+  const auto targets = random_targets(na);
+  for (auto _ : state) {
+    const auto out = model->forward(batch);
+    const auto terms = jp::losses::simpl_loss(out, targets);
+    adam.zero_grad();
+    terms.loss.backward();
+    adam.step();
+    benchmark::DoNotOptimize(terms.loss.item<float>());
+  }
+  state.counters["scenes_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TrainStep)
+    ->Args({16, 64})
+    ->Args({32, 128})
+    ->Args({64, 256})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_ForwardVsRecombine(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int64_t na = state.range(0);
+  torch::manual_seed(0);
+  static jp::models::SimplModel model = [] {
+    jp::models::SimplModel m;
+    m->eval();
+    return m;
+  }();
+  const auto batch = random_scene(na, 128);
+  // All actors scored (the worst case for the recombination).
+  std::mt19937_64 rng(na);
+  std::vector<double> probs(static_cast<size_t>(na * 6));
+  for (int64_t a = 0; a < na; ++a) {
+    double sum = 0;
+    for (int k = 0; k < 6; ++k) sum += probs[static_cast<size_t>(a * 6 + k)] = std::uniform_real_distribution<>(0.01, 1)(rng);
+    for (int k = 0; k < 6; ++k) probs[static_cast<size_t>(a * 6 + k)] /= sum;
+  }
+  double recombine_s = 0;
+  int64_t runs = 0;
+  for (auto _ : state) {
+    {
+      c10::InferenceMode inference;
+      benchmark::DoNotOptimize(model->forward(batch).probs.data_ptr<float>());
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto worlds = jp::joint::top_k_joint_modes(probs, static_cast<int>(na), 6, 6);
+    recombine_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    benchmark::DoNotOptimize(worlds.data());
+    ++runs;
+  }
+  const double recombine_us = recombine_s / static_cast<double>(runs) * 1e6;
+  state.counters["recombine_us"] = recombine_us;
+}
+BENCHMARK(BM_ForwardVsRecombine)->Arg(2)->Arg(10)->Arg(30)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,2 @@
+jp_add_test(predict_test SOURCES predict_test.cpp
+  DEPS jp::predict nlohmann_json::nlohmann_json LABELS data TORCH)
