@@ -18,3 +18,6 @@ jp_add_library(models
     decoders/mlp_decoder.cpp
   PUBLIC_DEPS jp::core
   TORCH)
+# The fused SFT kernels use 64-byte GCC vectors in always-inlined helpers inside target_clones
+# functions; GCC's note that such returns would change the ABI without AVX-512 does not apply.
+set_source_files_properties(layers/sft_kernels.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)

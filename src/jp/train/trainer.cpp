@@ -214,6 +214,16 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
     JP_RETURN_IF_ERROR(load_state_dict(*s.model, checkpoint.model, last.string()));
     JP_RETURN_IF_ERROR(import_adam_state(checkpoint.optimizer, *s.optimizer, last.string()));
     s.model->to(s.device);
+    if (s.device != torch::Device(torch::kCPU)) {  // the restored moments live on the host
+      for (auto& [key, base] : s.optimizer->state()) {
+        auto& adam_state = static_cast<torch::optim::AdamParamState&>(*base);
+        adam_state.exp_avg(adam_state.exp_avg().to(s.device));
+        adam_state.exp_avg_sq(adam_state.exp_avg_sq().to(s.device));
+        if (adam_state.max_exp_avg_sq().defined()) {
+          adam_state.max_exp_avg_sq(adam_state.max_exp_avg_sq().to(s.device));
+        }
+      }
+    }
     s.start_epoch = checkpoint.epoch;
     auto history = read_metrics(run_dir);
     if (!history) return Error("resume: " + history.error());
@@ -346,15 +356,19 @@ Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
   TrainingCheckpoint checkpoint;
   checkpoint.epoch = epochs_done;
   checkpoint.config_text = s.config_text;
-  s.model->to(torch::kCPU);
+  // Host copies (the model and optimizer stay where they are).
   checkpoint.model = module_state_dict(*s.model);
+  for (auto& [name, tensor] : checkpoint.model) tensor = tensor.detach().to(torch::kCPU);
   checkpoint.optimizer = export_adam_state(*s.optimizer);
+  for (auto& [index, state] : checkpoint.optimizer.state) {
+    for (torch::Tensor* t : {&state.exp_avg, &state.exp_avg_sq, &state.max_exp_avg_sq}) {
+      if (t->defined()) *t = t->to(torch::kCPU);
+    }
+  }
   checkpoint.lr_schedule.name = s.schedule->name();
   checkpoint.lr_schedule.last_epoch = epochs_done - 1;
   checkpoint.lr_schedule.last_lr = {s.schedule->lr(std::max<int64_t>(epochs_done - 1, 0))};
-  const Status status = save_checkpoint(path, checkpoint);
-  s.model->to(s.device);
-  return status;
+  return save_checkpoint(path, checkpoint);
 }
 
 Status Trainer::write_metrics() const {
