@@ -8,34 +8,15 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "support/run_binary.h"
 #include "support/shared_dir.h"
 
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
+using jp::testing::RunResult;
 
 RunResult run(const std::string& args) {
-  const auto dir = jp::testing::make_temp_dir("jp-cli");
-  const std::string err_path = (dir / "stderr.txt").string();
-  const std::string command = std::string(JP_BINARY) + " " + args + " 2>" + err_path;
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  FILE* err = fopen(err_path.c_str(), "r");
-  if (err != nullptr) {
-    while ((n = fread(buffer.data(), 1, buffer.size(), err)) > 0) result.err.append(buffer.data(), n);
-    fclose(err);
-  }
-  return result;
+  return jp::testing::run_binary(JP_BINARY, args);
 }
 
 TEST(Cli, HelpAndUnknownCommand) {

@@ -10,34 +10,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support/run_binary.h"
 #include "support/shared_dir.h"
 
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using jp::testing::RunResult;
 
 RunResult run(const std::string& args) {
-  const auto dir = jp::testing::make_temp_dir("jp-pipeline-run");
-  const std::string err_path = (dir / "stderr.txt").string();
-  const std::string command = std::string(JP_BINARY) + " --log-level warn " + args + " 2>" + err_path;
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_path);
-  result.err.assign(std::istreambuf_iterator<char>(err), {});
-  return result;
+  return jp::testing::run_binary(JP_BINARY, "--log-level warn " + args);
 }
 
-int lines(const std::string& text) { return static_cast<int>(std::count(text.begin(), text.end(), '\n')); }
+int64_t lines(const std::string& text) { return jp::testing::count_lines(text); }
 
 const std::string kTiny =
     " --set model.d_embed=16 --set model.n_scene_layer=1 --set model.n_scene_head=2"

@@ -20,38 +20,25 @@
 
 #include "jp/data/pt_export.h"
 #include "jp/data/scene_dataset.h"
+#include "support/run_binary.h"
 #include "support/shared_dir.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
 std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+using jp::testing::RunResult;
+
 RunResult run(const std::string& args) {
-  const auto dir = jp::testing::make_temp_dir("jp-preprocess-cli");
-  const fs::path out_path = dir / "stdout.txt";
-  const fs::path err_path = dir / "stderr.txt";
-  const std::string command = std::string(JP_BINARY) + " " + args + " >" + out_path.string() +
-                              " 2>" + err_path.string();
-  RunResult result;
-  const int status = std::system(command.c_str());
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  result.out = read_text(out_path);
-  result.err = read_text(err_path);
-  return result;
+  return jp::testing::run_binary(JP_BINARY, args);
 }
 
-int64_t count_lines(const std::string& text) { return std::count(text.begin(), text.end(), '\n'); }
+using jp::testing::count_lines;
 
 std::map<std::string, torch::Tensor> pickle_load_dict(const fs::path& path) {
   const std::string bytes = read_text(path);

@@ -9,31 +9,16 @@
 #include "jp/core/file_util.h"
 #include "jp/eval/forecast_json.h"
 #include "jp/synth/dataset_writer.h"
+#include "support/run_binary.h"
 #include "support/shared_dir.h"
 #include "test_scenes.h"
 
 namespace {
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using jp::testing::RunResult;
 
 RunResult run(const std::string& args) {
-  const auto dir = jp::testing::make_temp_dir("jp-render-cli");
-  const std::string err_path = (dir / "stderr.txt").string();
-  const std::string command = std::string(JP_BINARY) + " " + args + " 2>" + err_path;
-  RunResult result;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (auto err = jp::read_file_text(err_path)) result.err = *err;
-  return result;
+  return jp::testing::run_binary(JP_BINARY, args);
 }
 
 class RenderCli : public ::testing::Test {
