@@ -11,6 +11,7 @@
 #include <string>
 #include <utility>
 
+#include "jp/core/json_path.h"
 #include "jp/core/check.h"
 #include "jp/core/file_util.h"
 
@@ -20,54 +21,12 @@ namespace {
 
 namespace dom = simdjson::dom;
 
-// A failure inside the document: the JSON path below the value being parsed (e.g. "[4].x"),
-// and the cause. Paths are only built on the error path.
-struct Failure {
-  std::string path;
-  std::string cause;
-};
-using Result = std::optional<Failure>;  // nullopt on success
-
-Failure fail(std::string cause) { return Failure{std::string(), std::move(cause)}; }
-
-Result under(Result result, std::string_view segment) {
-  if (result) result->path.insert(0, segment);
-  return result;
-}
-
-// Segments are appended piecewise: `"[" + std::string` trips GCC 12's false -Wrestrict.
-std::string index_segment(size_t index) {
-  std::string out = "[";
-  out += std::to_string(index);
-  out += ']';
-  return out;
-}
-
-// A document string for a message: control characters, quotes and backslashes escaped, long
-// strings shortened, so that hostile text cannot break the one-line message.
-std::string quoted(std::string_view text) {
-  constexpr size_t kMaxShown = 48;
-  std::string out = "'";
-  size_t end = std::min(text.size(), kMaxShown);
-  // Never cut a UTF-8 sequence (simdjson guarantees valid UTF-8): back off continuation bytes.
-  while (end < text.size() && end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) {
-    --end;
-  }
-  for (size_t i = 0; i < end; ++i) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    if (c < 0x20 || c == 0x7F || c == '\'' || c == '\\') {
-      static constexpr char kHex[] = "0123456789abcdef";
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 0xF];
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  if (end < text.size()) out += "...";
-  out += "'";
-  return out;
-}
+using json::Failure;
+using json::Result;
+using json::fail;
+using json::index_segment;
+using json::under;
+using json::quoted;
 
 // "['<key>']".
 std::string key_segment(std::string_view key) {

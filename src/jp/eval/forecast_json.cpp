@@ -10,6 +10,7 @@
 #include <unordered_set>
 #include <utility>
 
+#include "jp/core/json_path.h"
 #include "jp/core/check.h"
 #include "jp/core/file_util.h"
 #include "jp/eval/number_text.h"
@@ -22,51 +23,11 @@ namespace dom = simdjson::dom;
 
 constexpr double kMaxAbsCoordinate_m = 1e9;
 
-// A failure inside one scenario entry: the JSON path below it (e.g. "pred[2][1]") and the cause.
-struct Failure {
-  std::string path;
-  std::string cause;
-};
-using Result = std::optional<Failure>;  // nullopt on success
-
-Failure fail(std::string cause) { return Failure{std::string(), std::move(cause)}; }
-
-Result under(Result result, std::string_view segment) {
-  if (result) result->path.insert(0, segment);
-  return result;
-}
-
-std::string index_segment(size_t index) {
-  std::string out = "[";
-  out += std::to_string(index);
-  out += ']';
-  return out;
-}
-
-// Document text for a message: control characters, quotes and backslashes escaped, long text
-// shortened, so hostile input cannot break the one-line message.
-std::string quote_text(std::string_view text) {
-  constexpr size_t kMaxShown = 48;
-  std::string out = "'";
-  size_t end = std::min(text.size(), kMaxShown);
-  while (end < text.size() && end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) {
-    --end;
-  }
-  for (size_t i = 0; i < end; ++i) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    if (c < 0x20 || c == 0x7F || c == '\'' || c == '\\') {
-      static constexpr char kHex[] = "0123456789abcdef";
-      out += "\\x";
-      out += kHex[c >> 4];
-      out += kHex[c & 0xF];
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  if (end < text.size()) out += "...";
-  out += "'";
-  return out;
-}
+using json::Failure;
+using json::Result;
+using json::fail;
+using json::index_segment;
+using json::under;
 
 // The elements of a JSON array, counted (simdjson's size() saturates, so it is not trusted).
 Result get_array(dom::element value, size_t expected, const char* what, dom::array* out) {
@@ -145,7 +106,7 @@ Result parse_track_ids(dom::element value, std::vector<std::string>* out) {
   }
   for (size_t i = 0; i < out->size(); ++i) {
     if (!seen.insert((*out)[i]).second) {
-      return under(fail("duplicate track id " + quote_text((*out)[i])), index_segment(i));
+      return under(fail("duplicate track id " + json::quoted((*out)[i])), index_segment(i));
     }
   }
   if (out->empty()) return fail("expected at least one track id");
@@ -363,7 +324,7 @@ Expected<std::vector<Forecast>> parse_forecasts_json(std::string_view text, cons
     if (Result r = parse_entry(entry, options, &forecast)) {
       std::string message = name + ": " + index_segment(index);
       if (!forecast.scenario_id.empty())
-        message += " (scenario " + quote_text(forecast.scenario_id) + ")";
+        message += " (scenario " + json::quoted(forecast.scenario_id) + ")";
       message += ": ";
       if (!r->path.empty()) message += r->path + ": ";
       message += r->cause;
@@ -371,7 +332,7 @@ Expected<std::vector<Forecast>> parse_forecasts_json(std::string_view text, cons
     }
     if (!seen_ids.insert(forecast.scenario_id).second) {
       return Error{name + ": " + index_segment(index) + ": duplicate scenario " +
-                   quote_text(forecast.scenario_id)};
+                   json::quoted(forecast.scenario_id)};
     }
     forecasts.push_back(std::move(forecast));
     ++index;
