@@ -183,6 +183,26 @@ TEST(Collate, ConcatenatesInSceneOrderAndOwnsItsTensors) {
   EXPECT_EQ(moved.rpe.size(), 2u);
 }
 
+TEST(Collate, AScenarioWithoutAFutureGetsNoValidSteps) {
+  std::vector<SceneTensors> scenes = {to_scene_tensors(synthetic_scene(0)),
+                                      to_scene_tensors(synthetic_scene(1))};
+  // A test-split scene: zero future steps.
+  auto& test = scenes[0];
+  const int64_t na = test.num_actors();
+  test.pos_fut = torch::zeros({na, 0, 2});
+  test.ang_fut = torch::zeros({na, 0, 2});
+  test.vel_fut = torch::zeros({na, 0, 2});
+  test.pad_fut = torch::zeros({na, 0}, test.pad_fut.options());
+  for (int order = 0; order < 2; ++order) {
+    const CollatedBatch batch = collate(scenes);
+    const int64_t first = order == 0 ? 0 : scenes[0].num_actors();
+    EXPECT_EQ(batch.targets.pos_fut.size(1), 60);
+    EXPECT_FALSE(batch.targets.has_fut.narrow(0, first, na).any().item<bool>());
+    EXPECT_EQ(batch.targets.pos_fut.narrow(0, first, na).abs().sum().item<double>(), 0.0);
+    std::swap(scenes[0], scenes[1]);
+  }
+}
+
 // Writes `scenes` into a fresh cache folder.
 fs::path write_cache(const std::vector<scene::SimplScene>& scenes, int per_shard = 2) {
   const fs::path dir = jp::testing::make_temp_dir("jp-cache");
