@@ -2,3 +2,4 @@ jp_add_test(models_test SOURCES models_test.cpp DEPS jp::models jp::train LABELS
 jp_add_test(models_threads_test SOURCES threads_test.cpp DEPS jp::models LABELS unit TORCH)
 jp_add_test(models_golden_test SOURCES models_golden_test.cpp DEPS jp::models jp::train
             LABELS data TORCH)
+jp_add_test(joint_models_test SOURCES joint_models_test.cpp DEPS jp::models jp::train LABELS unit TORCH)

@@ -69,6 +69,7 @@ LossTerms simpl_loss(const models::ModelOutput& output, const data::SceneTargets
   auto keep = valid_all & targets.train_mask;
   const auto rows = keep.nonzero().squeeze(1);
   LossTerms terms;
+  terms.kl_loss = zero;
   terms.num_actors = rows.size(0);
   if (terms.num_actors == 0) {
     // Nothing to learn from; a zero that still connects to the graph keeps backward() valid.

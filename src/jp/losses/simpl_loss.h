@@ -34,6 +34,7 @@ struct LossTerms {
   torch::Tensor cls_loss;
   torch::Tensor reg_loss;
   torch::Tensor yaw_loss;
+  torch::Tensor kl_loss;  // beta * KL (the CVAE's ELBO); zero for the other losses
   int64_t num_actors = 0;
 };
 

@@ -16,6 +16,10 @@ jp_add_library(models
     simpl/simpl_model.cpp
     decoders/bezier.cpp
     decoders/mlp_decoder.cpp
+    decoders/multi_mlp_decoder.cpp
+    decoders/anchor_transformer_decoder.cpp
+    cvae/cvae_model.cpp
+    model_factory.cpp
   PUBLIC_DEPS jp::core
   TORCH)
 # The fused SFT kernels use 64-byte GCC vectors in always-inlined helpers inside target_clones

@@ -38,12 +38,14 @@ const torch::Tensor& MlpDecoderImpl::derivative_basis(const torch::Tensor& like)
 }
 
 ModelOutput MlpDecoderImpl::forward(const EncoderOutput& encoded) {
-  auto out = decode(encoded.actors);
+  torch::Tensor logits;
+  auto out = decode(encoded.actors, &logits);
   out.num_actors = encoded.num_actors;
+  set_pooled_scene_scores(out, logits);
   return out;
 }
 
-ModelOutput MlpDecoderImpl::decode(const torch::Tensor& actor_embed) {
+ModelOutput MlpDecoderImpl::decode(const torch::Tensor& actor_embed, torch::Tensor* logits) {
   const int64_t d = options_.d_embed();
   const int64_t modes = options_.num_modes();
   const int64_t points = options_.bezier_order() + 1;
@@ -52,7 +54,9 @@ ModelOutput MlpDecoderImpl::decode(const torch::Tensor& actor_embed) {
   // LN over all K*D features, then mode-major view (§8A.7).
   auto embed = multihead_proj->forward(actor_embed).view({-1, modes, d}).permute({1, 0, 2});
   ModelOutput out;
-  out.probs = cls->forward(embed).view({modes, -1}).permute({1, 0}).softmax(/*dim=*/1);
+  auto mode_logits = cls->forward(embed).view({modes, -1}).permute({1, 0});
+  out.probs = mode_logits.softmax(/*dim=*/1);
+  if (logits != nullptr) *logits = mode_logits;
   auto param = reg->forward(embed).view({modes, -1, points, 2}).permute({1, 0, 2, 3});
   out.trajectories = at::matmul(position_basis(param), param);  // [M, K, T, 2]
   out.velocities = at::matmul(derivative_basis(param), at::diff(param, 1, /*dim=*/2)) /

@@ -26,8 +26,9 @@ class MlpDecoderImpl : public TrajectoryDecoderImpl {
   explicit MlpDecoderImpl(const MlpDecoderOptions& options);
 
   ModelOutput forward(const EncoderOutput& encoded) override;
-  // actor_embed [M, D] -> outputs for the M rows (num_actors left empty).
-  ModelOutput decode(const torch::Tensor& actor_embed);
+  // actor_embed [M, D] -> outputs for the M rows (num_actors and scene scores left empty);
+  // `logits`, when given, receives the mode scores before the softmax [M, K].
+  ModelOutput decode(const torch::Tensor& actor_embed, torch::Tensor* logits = nullptr);
 
   // Bezier matrices cast to `like`'s dtype and device (cached; not part of the state dict, so a
   // later .to() cannot leave them behind, unlike the reference's attributes, §8B.7).

@@ -181,6 +181,63 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
   return out;
 }
 
+SftLayerOutput SftLayerImpl::forward_batched(const torch::Tensor& node,
+                                             const torch::Tensor& edge, SftRows rows) {
+  const int64_t dm = options_.d_model();
+  const int64_t de = options_.d_edge();
+  JP_CHECK(node.dim() == 3 && node.size(2) == dm, "SftLayer: batched node must be [C, N, ", dm,
+           "], got ", node.sizes());
+  const int64_t copies = node.size(0);
+  const int64_t n = node.size(1);
+  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
+  const int64_t edge_rows =
+      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
+  JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
+           "SftLayer: bad receiver rows ", recv_rows, "/", edge_rows, " for N = ", n);
+  JP_CHECK(edge.dim() == 4 && (edge.size(0) == copies || edge.size(0) == 1) &&
+               edge.size(1) >= recv_rows && edge.size(2) == n && edge.size(3) == de,
+           "SftLayer: batched edge must be [", copies, " or 1, >= ", recv_rows, ", ", n, ", ",
+           de, "], got ", edge.sizes());
+  auto node_rows = node.narrow(1, 0, recv_rows);  // [C, R, D]
+  const auto& w = memory_linear_->weight;
+  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [C, R, D]
+  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [C, N, D]
+  auto pre = at::matmul(edge.narrow(1, 0, recv_rows), w.narrow(1, 0, de).t()) +
+             recv.unsqueeze(2) + send.unsqueeze(1);                              // [C, R, N, D]
+  auto memory = memory_norm_(pre).relu();
+
+  SftLayerOutput out;
+  if (options_.update_edge()) {
+    auto e_in = edge.narrow(1, 0, edge_rows);
+    out.edge = norm_edge_(e_in + proj_edge_->forward(memory.narrow(1, 0, edge_rows)));
+  } else {
+    out.edge = edge;
+  }
+  const int64_t heads = options_.n_head();
+  const int64_t hd = dm / heads;
+  const auto& in_w = multihead_attn_->in_proj_weight;
+  const auto& in_b = multihead_attn_->in_proj_bias;
+  auto q = at::linear(node_rows, in_w.narrow(0, 0, dm), in_b.narrow(0, 0, dm)) /
+           std::sqrt(static_cast<double>(hd));
+  auto w_k = in_w.narrow(0, dm, dm).reshape({heads, hd, dm});
+  auto qk = torch::einsum("crhe,hed->crhd", {q.view({copies, recv_rows, heads, hd}), w_k});
+  auto attn = at::matmul(qk, memory.transpose(-1, -2)).softmax(-1);  // [C, R, H, N]
+  torch::Tensor weight_sum;
+  const double p = multihead_attn_->options().dropout();
+  if (is_training() && p > 0.0) {
+    attn = torch::dropout(attn, p, /*train=*/true);
+    weight_sum = attn.sum(-1);  // [C, R, H]
+  }
+  auto agg = at::matmul(attn, memory);  // [C, R, H, D]
+  auto w_v = in_w.narrow(0, 2 * dm, dm).reshape({heads, hd, dm});
+  auto o = torch::einsum("crhd,hed->crhe", {agg, w_v});  // [C, R, H, hd]
+  auto b_v = in_b.narrow(0, 2 * dm, dm).view({heads, hd});
+  o = weight_sum.defined() ? o + b_v * weight_sum.unsqueeze(-1) : o + b_v;
+  auto attn_out = multihead_attn_->out_proj(o.reshape({copies, recv_rows, dm}));
+  out.node = finish(node_rows, attn_out);
+  return out;
+}
+
 bool SftLayerImpl::fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const {
   const bool need_grad = torch::GradMode::is_enabled() &&
                          (node.requires_grad() || edge.requires_grad() ||

@@ -65,6 +65,11 @@ class SftLayerImpl : public torch::nn::Module {
   // Split memory projection + folded K/V attention (design.md §4); autograd-safe.
   SftLayerOutput forward_factorized(const torch::Tensor& node, const torch::Tensor& edge,
                                     SftRows rows = {});
+  // C copies of a scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge
+  // [C or 1, N, N, D_e] receiver-major (1: shared by the copies). The factorised maths with a
+  // leading copy dimension; autograd-safe. Returns node [C, R, D], edge [C, R_e, N, D_e].
+  SftLayerOutput forward_batched(const torch::Tensor& node, const torch::Tensor& edge,
+                                 SftRows rows = {});
   // Inference only (no grad, eval, CPU f32, contiguous inputs, D % 16 == 0): processes receiver
   // rows in tiles of `tile_rows` through GEMM -> memory LN/ReLU -> attention -> edge GEMM ->
   // edge LN, overwriting `edge` rows j < rows.edge_receivers with the updated edge. With `embed`,

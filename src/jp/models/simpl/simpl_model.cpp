@@ -76,7 +76,7 @@ EncoderOutput SimplModelImpl::encode(const data::SceneBatch& batch, bool need_la
   return out;
 }
 
-ModelOutput SimplModelImpl::forward(const data::SceneBatch& batch) {
+ModelOutput SimplModelImpl::forward(const data::SceneBatch& batch, const ForwardOptions&) {
   return pred_net->forward(encode(batch));
 }
 

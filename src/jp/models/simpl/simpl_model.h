@@ -12,6 +12,7 @@
 #include "jp/models/decoders/trajectory_decoder.h"
 #include "jp/models/encoder_output.h"
 #include "jp/models/model_output.h"
+#include "jp/models/motion_model.h"
 #include "jp/models/simpl/actor_net.h"
 #include "jp/models/simpl/fusion_net.h"
 #include "jp/models/simpl/lane_net.h"
@@ -19,7 +20,7 @@
 
 namespace jp::models {
 
-class SimplModelImpl : public torch::nn::Module {
+class SimplModelImpl : public MotionModelImpl {
  public:
   // SIMPL with the MLP (Bezier) decoder.
   explicit SimplModelImpl(const SimplOptions& options = {});
@@ -29,9 +30,12 @@ class SimplModelImpl : public torch::nn::Module {
   // Encoder only; lane tokens are computed when need_lanes (or the decoder asks for them).
   EncoderOutput encode(const data::SceneBatch& batch, bool need_lanes = false);
   // Encoder + decoder; outputs concatenated over the scenes (ModelOutput::scene narrows).
-  ModelOutput forward(const data::SceneBatch& batch);
+  // `options` is ignored (SIMPL and its decoders are deterministic).
+  ModelOutput forward(const data::SceneBatch& batch, const ForwardOptions& options) override;
+  using MotionModelImpl::forward;
 
-  void set_fusion_path(FusionPath path) { fusion_net->set_path(path); }
+  int64_t num_modes() const override { return options_.num_modes(); }
+  void set_fusion_path(FusionPath path) override { fusion_net->set_path(path); }
   FusionPath fusion_path() const { return fusion_net->path(); }
   const SimplOptions& options() const { return options_; }
 
