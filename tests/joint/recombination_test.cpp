@@ -184,9 +184,26 @@ TEST(AssembleNaive, WorldKIsModeKWithTheFocalProbabilities) {
   EXPECT_DOUBLE_EQ(f3.probs[2], m.probs[2] / sum);
 }
 
+TEST(AssembleScene, WorldKIsModeKWithTheSceneProbabilities) {
+  MarginalForecast m = make_marginal(3, 4, 6);
+  m.scene_probs = {0.1, 0.2, 0.3, 0.4};
+  const eval::Forecast f = assemble_worlds(m, WorldAssembly::kScene, 4);
+  ASSERT_EQ(f.num_worlds, 4);
+  for (int w = 0; w < 4; ++w) {
+    EXPECT_EQ(f.probs[w], m.scene_probs[w]);  // not the focal's mode probabilities
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(f.trajectory(w, a)[1], 10.0 * w);
+  }
+  const eval::Forecast f2 = assemble_scene(m, 2);
+  EXPECT_DOUBLE_EQ(f2.probs[1], 0.2 / 0.3);
+  m.scene_probs.clear();  // a marginal output has none
+  EXPECT_THROW(assemble_scene(m, 4), ContractError);
+}
+
 TEST(WorldAssemblyNames, ParseAndPrint) {
   EXPECT_EQ(parse_world_assembly("recombine"), WorldAssembly::kRecombine);
   EXPECT_EQ(parse_world_assembly("naive"), WorldAssembly::kNaive);
+  EXPECT_EQ(parse_world_assembly("scene"), WorldAssembly::kScene);
+  EXPECT_EQ(to_string(WorldAssembly::kScene), "scene");
   EXPECT_FALSE(parse_world_assembly("Naive").has_value());
   EXPECT_EQ(to_string(WorldAssembly::kRecombine), "recombine");
 }

@@ -61,7 +61,7 @@ Trainer::Data data() {
 
 std::vector<torch::Tensor> params(Trainer& trainer) {
   std::vector<torch::Tensor> out;
-  for (const auto& p : trainer.model()->parameters()) out.push_back(p.detach().clone());
+  for (const auto& p : trainer.model().parameters()) out.push_back(p.detach().clone());
   return out;
 }
 

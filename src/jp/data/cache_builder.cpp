@@ -113,4 +113,27 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
   return summary;
 }
 
+Expected<std::filesystem::path> prepare_split_cache(const std::filesystem::path& data,
+                                                    const std::string& split,
+                                                    const std::filesystem::path& cache_root,
+                                                    int threads) {
+  namespace fs = std::filesystem;
+  if (is_scene_cache(data / split)) return data / split;
+  std::error_code ec;
+  if (!fs::is_directory(data / split, ec)) return fs::path();
+  const fs::path cache = cache_root / split;
+  if (is_scene_cache(cache)) return cache;  // preprocessed by an earlier (resumed) run
+  auto index = av2::discover_dataset(data / split);
+  if (!index) return Error(index.error());
+  CacheBuildOptions options;
+  options.threads = threads > 0 ? threads : 0;
+  log::info("preprocessing {} scenarios of {} into {}", index->scenarios.size(),
+            (data / split).string(), cache.string());
+  auto built = build_scene_cache(*index, cache, options);
+  if (!built) return Error(built.error());
+  if (built->scenes == 0) return Error((data / split).string() + ": no usable scenario");
+  log::info("{} scenes cached, {} skipped", built->scenes, built->skipped.size());
+  return cache;
+}
+
 }  // namespace jp::data

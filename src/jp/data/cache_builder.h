@@ -65,4 +65,12 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
 // True when `dir` holds a complete cache (its manifest exists).
 bool is_scene_cache(const std::filesystem::path& dir);
 
+// The scene cache of split `split` of `data`: `data/split` itself when it is a cache, else the
+// AV2 split `data/split` preprocessed once into `cache_root/split` (reused when already there).
+// An empty path when `data` has no such split.
+Expected<std::filesystem::path> prepare_split_cache(const std::filesystem::path& data,
+                                                    const std::string& split,
+                                                    const std::filesystem::path& cache_root,
+                                                    int threads);
+
 }  // namespace jp::data

@@ -159,6 +159,8 @@ std::string_view to_string(WorldAssembly assembly) {
       return "recombine";
     case WorldAssembly::kNaive:
       return "naive";
+    case WorldAssembly::kScene:
+      return "scene";
   }
   return "?";
 }
@@ -166,6 +168,7 @@ std::string_view to_string(WorldAssembly assembly) {
 std::optional<WorldAssembly> parse_world_assembly(std::string_view text) {
   if (text == "recombine") return WorldAssembly::kRecombine;
   if (text == "naive") return WorldAssembly::kNaive;
+  if (text == "scene") return WorldAssembly::kScene;
   return std::nullopt;
 }
 
@@ -229,11 +232,12 @@ eval::Forecast recombine(const MarginalForecast& marginal, int num_worlds) {
   return gather(marginal, modes_of_world, std::move(world_probs));
 }
 
-eval::Forecast assemble_naive(const MarginalForecast& marginal, int num_worlds) {
-  check_marginal(marginal);
-  JP_CHECK(num_worlds >= 1 && num_worlds <= marginal.num_modes,
-           "naive assembly of K = ", num_worlds, " worlds from M = ", marginal.num_modes, " modes");
-  std::vector<double> world_probs(marginal.probs.begin(), marginal.probs.begin() + num_worlds);
+namespace {
+
+// World k = mode k of every actor, with the first K of `probs` (renormalised when K < M).
+eval::Forecast mode_aligned_worlds(const MarginalForecast& marginal, const double* probs,
+                                   int num_worlds) {
+  std::vector<double> world_probs(probs, probs + num_worlds);
   if (num_worlds < marginal.num_modes) {
     double sum = 0.0;
     for (const double p : world_probs) sum += p;
@@ -244,6 +248,25 @@ eval::Forecast assemble_naive(const MarginalForecast& marginal, int num_worlds) 
   return gather(marginal, modes_of_world, std::move(world_probs));
 }
 
+}  // namespace
+
+eval::Forecast assemble_naive(const MarginalForecast& marginal, int num_worlds) {
+  check_marginal(marginal);
+  JP_CHECK(num_worlds >= 1 && num_worlds <= marginal.num_modes,
+           "naive assembly of K = ", num_worlds, " worlds from M = ", marginal.num_modes, " modes");
+  return mode_aligned_worlds(marginal, marginal.probs.data(), num_worlds);
+}
+
+eval::Forecast assemble_scene(const MarginalForecast& marginal, int num_worlds) {
+  check_marginal(marginal);
+  JP_CHECK(marginal.scene_probs.size() == static_cast<size_t>(marginal.num_modes),
+           "scenario ", marginal.scenario_id, ": scene assembly needs the model's ",
+           marginal.num_modes, " scene probabilities, got ", marginal.scene_probs.size());
+  JP_CHECK(num_worlds >= 1 && num_worlds <= marginal.num_modes,
+           "scene assembly of K = ", num_worlds, " worlds from M = ", marginal.num_modes, " modes");
+  return mode_aligned_worlds(marginal, marginal.scene_probs.data(), num_worlds);
+}
+
 eval::Forecast assemble_worlds(const MarginalForecast& marginal, WorldAssembly assembly,
                                int num_worlds) {
   switch (assembly) {
@@ -251,6 +274,8 @@ eval::Forecast assemble_worlds(const MarginalForecast& marginal, WorldAssembly a
       return recombine(marginal, num_worlds);
     case WorldAssembly::kNaive:
       return assemble_naive(marginal, num_worlds);
+    case WorldAssembly::kScene:
+      return assemble_scene(marginal, num_worlds);
   }
   JP_CHECK(false, "unknown world assembly");
   return {};

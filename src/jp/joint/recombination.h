@@ -25,6 +25,8 @@ struct MarginalForecast {
   int num_steps = eval::kNumFutureSteps;  // T
   std::vector<double> probs;            // [A, M] mode probabilities per actor (softmax), in [0, 1]
   std::vector<double> traj_W;           // [A, M, T, 2] f64, city frame, m
+  std::vector<double> scene_probs;      // [M] the model's scene-mode probabilities (joint models)
+                                        //   or empty
   std::optional<eval::GroundTruth> gt;  // copied into the assembled forecast
 
   int num_actors() const { return static_cast<int>(track_ids.size()); }
@@ -47,9 +49,10 @@ std::vector<JointMode> top_k_joint_modes(std::span<const double> probs, int num_
 std::vector<JointMode> top_k_joint_modes_exhaustive(std::span<const double> probs, int num_actors,
                                                     int num_modes, int k);
 
-enum class WorldAssembly { kRecombine, kNaive };
+// kScene: the worlds a joint model predicts directly (scene-level loss, CVAE samples).
+enum class WorldAssembly { kRecombine, kNaive, kScene };
 std::string_view to_string(WorldAssembly assembly);
-// "recombine" | "naive"; nullopt otherwise.
+// "recombine" | "naive" | "scene"; nullopt otherwise.
 std::optional<WorldAssembly> parse_world_assembly(std::string_view text);
 
 // Model (1): worlds = the top-K joint modes; world probabilities = their scores renormalised to
@@ -58,6 +61,9 @@ eval::Forecast recombine(const MarginalForecast& marginal, int num_worlds = 6);
 // World k = mode k of every actor (k < K <= M), in the model's own mode order; world
 // probabilities = the focal actor's mode probabilities (renormalised only when K < M).
 eval::Forecast assemble_naive(const MarginalForecast& marginal, int num_worlds = 6);
+// Joint models: world k = mode k of every actor, world probabilities = the model's scene
+// probabilities (renormalised only when K < M). Contract: scene_probs has M entries.
+eval::Forecast assemble_scene(const MarginalForecast& marginal, int num_worlds = 6);
 eval::Forecast assemble_worlds(const MarginalForecast& marginal, WorldAssembly assembly,
                                int num_worlds = 6);
 

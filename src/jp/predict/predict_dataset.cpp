@@ -25,6 +25,15 @@ double since(Clock::time_point start) {
 
 }  // namespace
 
+Expected<std::optional<joint::WorldAssembly>> parse_worlds_choice(const std::string& text) {
+  if (text == "auto") return std::optional<joint::WorldAssembly>();
+  const auto assembly = joint::parse_world_assembly(text);
+  if (!assembly) {
+    return Error("--worlds: '" + text + "' is not one of: auto, recombine, naive, scene");
+  }
+  return std::optional<joint::WorldAssembly>(*assembly);
+}
+
 Expected<PredictResult> predict_dataset(const PredictOptions& options) {
   if (options.batch_size < 1) return Error("predict: batch size must be >= 1");
   if (options.num_worlds < 1) return Error("predict: number of worlds must be >= 1");
@@ -34,16 +43,28 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   models::set_num_threads(threads);
   JP_ASSIGN_OR_RETURN(auto loaded, load_model(options.checkpoint, options.device));
-  if (options.worlds == joint::WorldAssembly::kNaive &&
-      options.num_worlds > loaded.model->options().num_modes()) {
-    return Error("predict: --worlds naive gives at most " +
-                 std::to_string(loaded.model->options().num_modes()) + " worlds (the model's modes)");
+  const auto assembly = options.worlds.value_or(loaded.joint ? joint::WorldAssembly::kScene
+                                                                 : joint::WorldAssembly::kRecombine);
+  const bool generative = loaded.model->generative();
+  const int64_t modes = generative ? options.num_worlds : loaded.model->num_modes();
+  if (assembly != joint::WorldAssembly::kRecombine && options.num_worlds > modes) {
+    return Error("predict: --worlds " + std::string(joint::to_string(assembly)) + " gives at most " +
+                 std::to_string(modes) + " worlds (the model's modes)");
   }
+  if (assembly == joint::WorldAssembly::kScene && !loaded.joint) {
+    log::warn("predict: {} was trained with the marginal loss; its scene probabilities (pooled "
+              "mode scores) were never trained", options.checkpoint.string());
+  }
+  models::ForwardOptions forward;
+  forward.num_samples = generative ? options.num_worlds : 0;
+  forward.mean_first = options.mean_first;
+  torch::manual_seed(options.seed);
   const torch::Device device = options.device == "cpu" ? torch::Device(torch::kCPU)
                                                        : torch::Device(options.device);
   JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(options.data));
   PredictResult result;
   result.model_description = loaded.description;
+  result.worlds = assembly;
   for (const auto& s : index.skipped) result.skipped.push_back({s.path.string(), s.error});
   auto scenarios = index.scenarios;
   if (options.max_scenarios > 0 && static_cast<int64_t>(scenarios.size()) > options.max_scenarios) {
@@ -76,13 +97,13 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
     result.load_seconds += since(t0);
     if (!scenes.empty()) {
       t0 = Clock::now();
-      const auto outputs = run_model(loaded.model, scenes, options.batch_size, device);
+      const auto outputs = run_model(*loaded.model, scenes, options.batch_size, device, forward);
       result.forward_seconds += since(t0);
       t0 = Clock::now();
       for (size_t b = 0; b < scenes.size(); ++b) {
         auto marginal = to_marginal_forecast(loaded_scenarios[b], scenes[b], outputs[b]);
         if (!options.with_gt) marginal.gt.reset();
-        result.forecasts.push_back(joint::assemble_worlds(marginal, options.worlds, options.num_worlds));
+        result.forecasts.push_back(joint::assemble_worlds(marginal, assembly, options.num_worlds));
       }
       result.assemble_seconds += since(t0);
     }

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,8 +23,11 @@ struct PredictOptions {
   std::string device = "cpu";        // cpu | cuda | cuda:N
   int threads = 0;                   // torch + OpenBLAS threads; 0: all cores
   int64_t batch_size = 16;           // scenes per forward pass
-  joint::WorldAssembly worlds = joint::WorldAssembly::kRecombine;
-  int num_worlds = 6;                // K
+  // nullopt: what the model was trained for (recombine for marginal models, scene for joint).
+  std::optional<joint::WorldAssembly> worlds;
+  int num_worlds = 6;                // K (generative models draw this many samples)
+  uint64_t seed = 0;                 // latent sampling of generative models (reproducible)
+  std::optional<bool> mean_first;    // generative: world 1 = prior mean (unset: the model's)
   bool with_gt = true;               // attach ground truth when the scenario has a future
   int64_t max_scenarios = 0;         // first N scenarios only; 0: all
   scene::SceneOptions scene;         // preprocessing
@@ -38,11 +42,15 @@ struct PredictResult {
   };
   std::vector<Skip> skipped;
   std::string model_description;
+  joint::WorldAssembly worlds = joint::WorldAssembly::kRecombine;  // the assembly used
   double load_seconds = 0;      // files + preprocessing
   double forward_seconds = 0;   // model
   double assemble_seconds = 0;  // back-transform + world assembly
 };
 
 Expected<PredictResult> predict_dataset(const PredictOptions& options);
+
+// The --worlds choice: "auto" (nullopt: what the model was trained for) or a WorldAssembly name.
+Expected<std::optional<joint::WorldAssembly>> parse_worlds_choice(const std::string& text);
 
 }  // namespace jp::predict

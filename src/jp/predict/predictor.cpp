@@ -8,6 +8,9 @@
 
 #include "jp/core/log.h"
 #include "jp/data/collate.h"
+#include "jp/core/check.h"
+#include "jp/models/model_factory.h"
+#include "jp/models/simpl/simpl_model.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/train_config.h"
 
@@ -29,16 +32,23 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
   if (ours) {
     auto config = train::load_train_config_text(ours->config_text, checkpoint.string(), {});
     if (!config) return Error(config.error());
-    loaded.model = models::SimplModel(config->simpl_options());
+    try {
+      loaded.model = models::make_model(config->model_spec());
+    } catch (const ContractError& e) {
+      return Error(checkpoint.string() + ": bad model configuration: " + e.what());
+    }
     JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, ours->model, checkpoint.string()));
-    loaded.description = "jointpred checkpoint (epoch " + std::to_string(ours->epoch) + ")";
+    loaded.joint = config->joint();
+    const std::string arch = config->model.kind == "cvae" ? "cvae" : "simpl/" + config->model.decoder;
+    loaded.description = "jointpred checkpoint (epoch " + std::to_string(ours->epoch) + ", " +
+                         arch + ", loss " + config->loss_kind + ")";
   } else {
     auto state = train::read_state_dict_file(checkpoint);
     if (!state) {
       return Error(checkpoint.string() + ": neither a jointpred checkpoint (" + ours.error() +
                    ") nor a SIMPL state dict (" + state.error() + ")");
     }
-    loaded.model = models::SimplModel(models::SimplOptions{});
+    loaded.model = std::make_shared<models::SimplModelImpl>(models::SimplOptions{});
     JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, *state, checkpoint.string()));
     loaded.description = "SIMPL state dict";
   }
@@ -133,6 +143,10 @@ joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
     actor_to_city(traj_data + row * modes * steps * 2, modes * steps, ctr[2 * row],
                   ctr[2 * row + 1], vec[2 * row], vec[2 * row + 1], orig, rot, out);
   }
+  if (output.scene_probs.defined()) {
+    const auto sp = output.scene_probs.detach().to(torch::kCPU, torch::kFloat64).contiguous();
+    marginal.scene_probs.assign(sp.data_ptr<double>(), sp.data_ptr<double>() + modes);
+  }
   if (steps == av2::kNumFutureSteps) marginal.gt = scored_ground_truth(scenario);
   return marginal;
 }
@@ -163,9 +177,10 @@ eval::Forecast constant_velocity_forecast(const av2::Scenario& scenario) {
   return forecast;
 }
 
-std::vector<models::ModelOutput> run_model(models::SimplModel& model,
+std::vector<models::ModelOutput> run_model(models::MotionModelImpl& model,
                                            std::span<const data::SceneTensors> scenes,
-                                           int64_t batch_size, const torch::Device& device) {
+                                           int64_t batch_size, const torch::Device& device,
+                                           const models::ForwardOptions& forward) {
   std::vector<models::ModelOutput> out;
   out.reserve(scenes.size());
   c10::InferenceMode inference;
@@ -173,7 +188,7 @@ std::vector<models::ModelOutput> run_model(models::SimplModel& model,
     const size_t count = std::min(scenes.size() - begin, static_cast<size_t>(batch_size));
     auto batch = data::collate_inputs(scenes.subspan(begin, count));
     if (device != torch::Device(torch::kCPU)) batch = batch.to(device);
-    const auto output = model->forward(batch);
+    const auto output = model.forward(batch, forward);
     for (size_t b = 0; b < count; ++b) {
       auto one = output.scene(static_cast<int64_t>(b));
       // Own the rows on the CPU (the batch tensors are released with the next batch).
@@ -181,6 +196,8 @@ std::vector<models::ModelOutput> run_model(models::SimplModel& model,
       one.trajectories = one.trajectories.to(torch::kCPU).clone();
       if (one.velocities.defined()) one.velocities = one.velocities.to(torch::kCPU).clone();
       if (one.control_points.defined()) one.control_points = one.control_points.to(torch::kCPU).clone();
+      if (one.scene_logits.defined()) one.scene_logits = one.scene_logits.to(torch::kCPU).clone();
+      if (one.scene_probs.defined()) one.scene_probs = one.scene_probs.to(torch::kCPU).clone();
       out.push_back(std::move(one));
     }
   }

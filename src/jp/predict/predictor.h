@@ -17,22 +17,25 @@
 #include "jp/data/scene_tensors.h"
 #include "jp/joint/recombination.h"
 #include "jp/models/model_output.h"
-#include "jp/models/simpl/simpl_model.h"
+#include "jp/models/motion_model.h"
 
 namespace jp::predict {
 
 struct LoadedModel {
-  models::SimplModel model{nullptr};
-  std::string description;  // "jointpred checkpoint (epoch 12)" / "SIMPL reference checkpoint"
+  std::shared_ptr<models::MotionModelImpl> model;
+  std::string description;  // "jointpred checkpoint (epoch 12, anchor / scene)" / "SIMPL state dict"
+  bool joint = false;       // trained for joint worlds (scene loss, ELBO): worlds = its modes
 };
 
-// Detects the format: our training checkpoint (its stored configuration gives the architecture)
-// or a reference / plain state dict (the default SIMPL AV2 architecture). Eval mode, on `device`.
+// Detects the format: our training checkpoint (its stored configuration gives the architecture
+// and the loss) or a reference / plain state dict (the default SIMPL AV2 architecture, marginal).
+// Eval mode, on `device`.
 Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
                                  const std::string& device = "cpu");
 
 // The marginal forecast of one scene: every scored track of `scenario` (categories 2 and 3,
-// focal first), modes and probabilities from `output` (that scene's rows). A scored track that
+// focal first), modes and probabilities from `output` (that scene's rows), and the scene
+// probabilities when the output has them. A scored track that
 // is not a model actor (dropped by the preprocessing, e.g. far from the map) gets a
 // constant-velocity extrapolation in every mode, with a warning. Ground truth is attached when
 // the scenario has future rows.
@@ -60,8 +63,10 @@ bool constant_velocity_track(const av2::Track& track, double* out_W);
 eval::Forecast constant_velocity_forecast(const av2::Scenario& scenario);
 
 // Runs the model over scenes in batches (inference mode) and returns each scene's output.
-std::vector<models::ModelOutput> run_model(models::SimplModel& model,
+// `forward` sets the number of latent samples of generative models.
+std::vector<models::ModelOutput> run_model(models::MotionModelImpl& model,
                                            std::span<const data::SceneTensors> scenes,
-                                           int64_t batch_size, const torch::Device& device);
+                                           int64_t batch_size, const torch::Device& device,
+                                           const models::ForwardOptions& forward = {});
 
 }  // namespace jp::predict

@@ -5,7 +5,13 @@
 namespace jp::train {
 
 void TrainConfig::register_fields(ConfigRegistry& r) {
-  r.add_choice("model.kind", "architecture", &model.kind, {"simpl"});
+  r.add_choice("model.kind", "architecture", &model.kind, {"simpl", "cvae"});
+  r.add_choice("model.decoder", "decoder of the SIMPL architecture", &model.decoder,
+               {"mlp", "multi_mlp", "anchor"});
+  r.add("model.anchor_layers", "Anchor Point Transformer layers", &model.anchor_layers);
+  r.add("model.latent_dim", "CVAE latent width D_B", &model.latent_dim);
+  r.add("model.cvae_sft_layers", "CVAE SFT layers per stack", &model.cvae_sft_layers);
+  r.add("model.mean_first", "CVAE: world 1 decodes the prior mean", &model.mean_first);
   r.add("model.d_embed", "token width D", &model.d_embed);
   r.add("model.n_scene_layer", "SFT layers", &model.n_scene_layer);
   r.add("model.n_scene_head", "attention heads", &model.n_scene_head);
@@ -16,6 +22,11 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add_choice("model.fusion_path", "SFT evaluation for inference", &model.fusion_path,
                {"reference", "factorized", "fused"});
 
+  r.add_choice("loss.kind", "training loss", &loss_kind, {"simpl", "scene", "elbo"});
+  r.add("loss.lambda_reg", "scene loss: regression weight", &scene_loss.lambda_reg);
+  r.add("loss.lambda_cls", "scene loss: classification weight", &scene_loss.lambda_cls);
+  r.add("loss.beta", "ELBO: weight of the KL term", &beta);
+  r.add("loss.scored_only", "scene loss / ELBO: regress the scored actors only", &scene_loss.scored_only);
   r.add("loss.cls_coef", "classification weight", &loss.cls_coef);
   r.add("loss.reg_coef", "regression weight", &loss.reg_coef);
   r.add("loss.yaw_coef", "yaw weight", &loss.yaw_coef);
@@ -57,7 +68,22 @@ Status TrainConfig::validate() const {
   } catch (const ContractError& e) {
     return Error(std::string("model: ") + e.what());
   }
-  JP_RETURN_IF_ERROR(loss.validate());
+  try {
+    if (model.kind == "cvae") model_spec().simpl.validate();
+  } catch (const ContractError& e) {
+    return Error(std::string("model: ") + e.what());
+  }
+  if (model.anchor_layers < 1) return Error("model.anchor_layers must be >= 1");
+  if (model.latent_dim < 1) return Error("model.latent_dim must be >= 1");
+  if (model.cvae_sft_layers < 1) return Error("model.cvae_sft_layers must be >= 1");
+  if ((model.kind == "cvae") != (loss_kind == "elbo")) {
+    return Error("loss.kind elbo goes with model.kind cvae and only with it (model.kind " +
+                 model.kind + ", loss.kind " + loss_kind + ")");
+  }
+  if (model.kind == "cvae" && model.decoder != "mlp") {
+    return Error("model.decoder applies to model.kind simpl only (the CVAE has its own decoder)");
+  }
+  JP_RETURN_IF_ERROR(loss_settings().validate());
   if (!(optim.lr > 0)) return Error("optim.lr must be > 0");
   if (!(optim.lr_decayed > 0)) return Error("optim.lr_decayed must be > 0");
   if (optim.decay_epoch < 0) return Error("optim.decay_epoch must be >= 0");
@@ -107,6 +133,27 @@ models::SimplOptions TrainConfig::simpl_options() const {
   return o;
 }
 
+models::ModelSpec TrainConfig::model_spec() const {
+  models::ModelSpec spec;
+  spec.kind = models::parse_model_kind(model.kind).value_or(models::ModelKind::kSimpl);
+  spec.decoder = models::parse_decoder_kind(model.decoder).value_or(models::DecoderKind::kMlp);
+  spec.simpl = simpl_options();
+  spec.anchor_layers = model.anchor_layers;
+  spec.latent_dim = model.latent_dim;
+  spec.cvae_sft_layers = model.cvae_sft_layers;
+  spec.mean_first = model.mean_first;
+  return spec;
+}
+
+losses::LossSettings TrainConfig::loss_settings() const {
+  losses::LossSettings settings;
+  settings.kind = losses::parse_loss_kind(loss_kind).value_or(losses::LossKind::kSimpl);
+  settings.simpl = loss;
+  settings.scene = scene_loss;
+  settings.beta = beta;
+  return settings;
+}
+
 Expected<TrainConfig> load_train_config(const std::string& file,
                                         const std::vector<std::string>& overrides) {
   TrainConfig config;
@@ -116,6 +163,18 @@ Expected<TrainConfig> load_train_config(const std::string& file,
   for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
   const Status valid = config.validate();
   if (!valid) return Error((file.empty() ? std::string("config") : file) + ": " + valid.message());
+  return config;
+}
+
+Expected<TrainConfig> load_train_config_layers(const std::vector<std::string>& files,
+                                               const std::vector<std::string>& overrides) {
+  TrainConfig config;
+  ConfigRegistry registry;
+  config.register_fields(registry);
+  for (const auto& file : files) JP_RETURN_IF_ERROR(registry.load_yaml_file(file));
+  for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
+  const Status valid = config.validate();
+  if (!valid) return Error((files.empty() ? std::string("config") : files.front()) + ": " + valid.message());
   return config;
 }
 

@@ -10,13 +10,20 @@
 
 #include "jp/core/status.h"
 #include "jp/losses/simpl_loss.h"
+#include "jp/losses/training_loss.h"
+#include "jp/models/model_factory.h"
 #include "jp/models/simpl_options.h"
 #include "jp/train/config_registry.h"
 
 namespace jp::train {
 
 struct ModelConfig {
-  std::string kind = "simpl";     // architecture (simpl)
+  std::string kind = "simpl";     // architecture: simpl (SIMPL encoder + decoder) | cvae
+  std::string decoder = "mlp";    // simpl: mlp | multi_mlp | anchor (Anchor Point Transformer)
+  int64_t anchor_layers = 2;      // Anchor Point Transformer layers L
+  int64_t latent_dim = 32;        // CVAE latent width D_B
+  int64_t cvae_sft_layers = 2;    // CVAE SFT layers per stack (prior, posterior, decoder)
+  bool mean_first = true;         // CVAE inference: world 1 decodes the prior mean
   int64_t d_embed = 128;          // token width D (actor, lane, edge and fusion widths)
   int64_t n_scene_layer = 4;      // SFT layers
   int64_t n_scene_head = 8;       // attention heads
@@ -61,7 +68,10 @@ struct RunConfig {
 
 struct TrainConfig {
   ModelConfig model;
-  losses::SimplLossOptions loss;
+  std::string loss_kind = "simpl";    // loss.kind: simpl | scene | elbo
+  losses::SimplLossOptions loss;      // loss.* of kind simpl
+  losses::SceneLossOptions scene_loss;  // loss.lambda_reg, loss.lambda_cls of kind scene
+  double beta = 0.05;                 // loss.beta of kind elbo
   OptimConfig optim;
   DataConfig data;
   RunConfig run;
@@ -71,11 +81,20 @@ struct TrainConfig {
   // Names the first bad field.
   Status validate() const;
   models::SimplOptions simpl_options() const;
+  models::ModelSpec model_spec() const;
+  losses::LossSettings loss_settings() const;
+  // Trained to predict joint worlds directly (scene loss or ELBO): its worlds are its K modes
+  // with the scene probabilities, not a recombination of marginals.
+  bool joint() const { return loss_kind != "simpl"; }
 };
 
 // Defaults, then `file` (if not empty), then the overrides in order; validated.
 Expected<TrainConfig> load_train_config(const std::string& file,
                                         const std::vector<std::string>& overrides);
+// Defaults, then each file in order (a base config and overlays, e.g. a CPU-scale study), then
+// the overrides; validated.
+Expected<TrainConfig> load_train_config_layers(const std::vector<std::string>& files,
+                                               const std::vector<std::string>& overrides);
 // Same from YAML text (e.g. the text stored in a checkpoint).
 Expected<TrainConfig> load_train_config_text(const std::string& text, const std::string& source,
                                              const std::vector<std::string>& overrides);

@@ -13,7 +13,9 @@
 #include "jp/core/file_util.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
-#include "jp/losses/simpl_loss.h"
+#include "jp/core/check.h"
+#include "jp/losses/training_loss.h"
+#include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/lr_schedule.h"
@@ -56,6 +58,7 @@ nlohmann::ordered_json to_json(const EpochRecord& r) {
   j["train_cls"] = r.train_cls;
   j["train_reg"] = r.train_reg;
   j["train_yaw"] = r.train_yaw;
+  j["train_kl"] = r.train_kl;
   j["train_scenes"] = r.train_scenes;
   j["train_seconds"] = r.train_seconds;
   j["validated"] = r.validated;
@@ -64,6 +67,7 @@ nlohmann::ordered_json to_json(const EpochRecord& r) {
     j["val_cls"] = r.val_cls;
     j["val_reg"] = r.val_reg;
     j["val_yaw"] = r.val_yaw;
+    j["val_kl"] = r.val_kl;
     j["val_scenes"] = r.val.num_scenes;
     j["val_minade_1"] = r.val.minade_1;
     j["val_minfde_1"] = r.val.minfde_1;
@@ -87,6 +91,7 @@ Expected<EpochRecord> from_json(const nlohmann::json& j) {
     r.train_cls = j.at("train_cls").get<double>();
     r.train_reg = j.at("train_reg").get<double>();
     r.train_yaw = j.at("train_yaw").get<double>();
+    r.train_kl = j.value("train_kl", 0.0);  // absent in runs before the ELBO existed
     r.train_scenes = j.at("train_scenes").get<int64_t>();
     r.train_seconds = j.at("train_seconds").get<double>();
     r.validated = j.at("validated").get<bool>();
@@ -95,6 +100,7 @@ Expected<EpochRecord> from_json(const nlohmann::json& j) {
       r.val_cls = j.at("val_cls").get<double>();
       r.val_reg = j.at("val_reg").get<double>();
       r.val_yaw = j.at("val_yaw").get<double>();
+      r.val_kl = j.value("val_kl", 0.0);
       r.val.num_scenes = j.at("val_scenes").get<int64_t>();
       r.val.minade_1 = j.at("val_minade_1").get<double>();
       r.val.minfde_1 = j.at("val_minfde_1").get<double>();
@@ -119,6 +125,24 @@ std::vector<int64_t> first_n(int64_t size, int64_t limit) {
   return out;
 }
 
+// The indices whose scene has at least one future step (test-split scenes have none and teach
+// nothing); logs how many were left out.
+Expected<std::vector<int64_t>> with_future(const data::SceneDataset& dataset,
+                                           const std::vector<int64_t>& indices, const char* what) {
+  std::vector<int64_t> out;
+  for (const int64_t i : indices) {
+    JP_ASSIGN_OR_RETURN(auto scene, dataset.get(i));
+    if (scene.pad_fut.dim() == 2 && scene.pad_fut.size(1) > 0 && scene.pad_fut.ne(0).any().item<bool>()) {
+      out.push_back(i);
+    }
+  }
+  if (out.size() < indices.size()) {
+    log::warn("{} data: {} of {} scenes have no future steps and are left out", what,
+              indices.size() - out.size(), indices.size());
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch) {
@@ -138,7 +162,7 @@ std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch) 
 
 struct Trainer::State {
   torch::Device device{torch::kCPU};
-  models::SimplModel model{nullptr};
+  std::shared_ptr<models::MotionModelImpl> model;
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<LrSchedule> schedule;
   std::optional<data::SceneDataset> train;
@@ -152,7 +176,7 @@ struct Trainer::State {
 
 Trainer::~Trainer() = default;
 
-models::SimplModel& Trainer::model() { return state_->model; }
+models::MotionModelImpl& Trainer::model() { return *state_->model; }
 
 Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data,
                                                    std::filesystem::path run_dir, bool resume) {
@@ -175,15 +199,19 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
   auto train = data::SceneDataset::open(data.train_cache, train_options);
   if (!train) return Error("training data: " + train.error());
   s.train.emplace(std::move(*train));
-  s.train_indices = first_n(s.train->size(), config.data.max_train_scenes);
+  JP_ASSIGN_OR_RETURN(s.train_indices,
+                      with_future(*s.train, first_n(s.train->size(), config.data.max_train_scenes),
+                                  "training"));
   if (s.train_indices.empty()) {
-    return Error("training data " + data.train_cache.string() + ": no scenes");
+    return Error("training data " + data.train_cache.string() + ": no scenes with a future");
   }
   if (!data.val_cache.empty()) {
     auto val = data::SceneDataset::open(data.val_cache, {});
     if (!val) return Error("validation data: " + val.error());
     s.val.emplace(std::move(*val));
-    s.val_indices = first_n(s.val->size(), config.data.max_val_scenes);
+    JP_ASSIGN_OR_RETURN(s.val_indices,
+                        with_future(*s.val, first_n(s.val->size(), config.data.max_val_scenes),
+                                    "validation"));
   }
 
   std::error_code ec;
@@ -196,7 +224,11 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
   if (ec) return Error(run_dir.string() + ": cannot create run folder: " + ec.message());
 
   torch::manual_seed(config.run.seed);  // initialisation
-  s.model = models::SimplModel(config.simpl_options());
+  try {
+    s.model = models::make_model(config.model_spec());
+  } catch (const ContractError& e) {
+    return Error(std::string("model: ") + e.what());
+  }
   s.model->to(s.device);
   torch::optim::AdamOptions adam(config.optim.lr);
   adam.betas({config.optim.beta1, config.optim.beta2})
@@ -268,7 +300,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
   Progress progress("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.run.epochs),
                     num_batches);
   const auto start = std::chrono::steady_clock::now();
-  double sums[4] = {0, 0, 0, 0};
+  double sums[5] = {0, 0, 0, 0, 0};
   for (int64_t b = 0; b < num_batches; ++b) {
     std::vector<int64_t> indices;
     for (int64_t i = b * bs; i < std::min(n, (b + 1) * bs); ++i) {
@@ -279,8 +311,10 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
       batch.inputs = batch.inputs.to(s.device);
       batch.targets = batch.targets.to(s.device);
     }
-    const auto output = s.model->forward(batch.inputs);
-    const auto terms = losses::simpl_loss(output, batch.targets, config_.loss);
+    models::ForwardOptions forward;
+    forward.targets = &batch.targets;  // the CVAE's posterior; the others ignore it
+    const auto output = s.model->forward(batch.inputs, forward);
+    const auto terms = losses::training_loss(output, batch.targets, config_.loss_settings());
     const double loss = terms.loss.item<double>();
     if (!std::isfinite(loss)) {
       return Error("non-finite loss (" + std::to_string(loss) + ") at epoch " +
@@ -298,6 +332,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     sums[1] += terms.cls_loss.item<double>();
     sums[2] += terms.reg_loss.item<double>();
     sums[3] += terms.yaw_loss.item<double>();
+    sums[4] += terms.kl_loss.item<double>();
     record.train_scenes += static_cast<int64_t>(indices.size());
     char suffix[64];
     std::snprintf(suffix, sizeof(suffix), "loss %.4f", sums[0] / static_cast<double>(b + 1));
@@ -309,6 +344,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
   record.train_cls = sums[1] / nb;
   record.train_reg = sums[2] / nb;
   record.train_yaw = sums[3] / nb;
+  record.train_kl = sums[4] / nb;
   record.train_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return record;
@@ -321,8 +357,9 @@ Status Trainer::validate(EpochRecord* record) {
   torch::NoGradGuard no_grad;
   const int64_t bs = config_.run.val_batch_size;
   const int64_t n = static_cast<int64_t>(s.val_indices.size());
-  double sums[4] = {0, 0, 0, 0};
+  double sums[5] = {0, 0, 0, 0, 0};
   int64_t scenes = 0;
+  const auto settings = config_.loss_settings();
   SimplEvalMetrics metrics;
   for (int64_t begin = 0; begin < n; begin += bs) {
     std::vector<int64_t> indices(s.val_indices.begin() + begin,
@@ -332,21 +369,30 @@ Status Trainer::validate(EpochRecord* record) {
       batch.inputs = batch.inputs.to(s.device);
       batch.targets = batch.targets.to(s.device);
     }
-    const auto output = s.model->forward(batch.inputs);
-    const auto terms = losses::simpl_loss(output, batch.targets, config_.loss);
+    // Loss as in training (the CVAE's on its posterior); metrics on the predicted worlds (the
+    // CVAE's K prior samples), ranked like the worlds the model predicts.
+    models::ForwardOptions with_targets;
+    with_targets.targets = &batch.targets;
+    const auto output = s.model->forward(batch.inputs, with_targets);
+    const auto terms = losses::training_loss(output, batch.targets, settings);
+    const auto predicted = s.model->generative() ? s.model->forward(batch.inputs) : output;
     const double w = static_cast<double>(indices.size());
     sums[0] += terms.loss.item<double>() * w;
     sums[1] += terms.cls_loss.item<double>() * w;
     sums[2] += terms.reg_loss.item<double>() * w;
     sums[3] += terms.yaw_loss.item<double>() * w;
+    sums[4] += terms.kl_loss.item<double>() * w;
     scenes += static_cast<int64_t>(indices.size());
-    metrics.merge(evaluate_simpl(output, batch.targets));
+    metrics.merge(evaluate_simpl(
+        config_.joint() ? models::with_scene_probs_per_actor(predicted) : predicted,
+        batch.targets));
   }
   record->validated = true;
   record->val_loss = sums[0] / static_cast<double>(scenes);
   record->val_cls = sums[1] / static_cast<double>(scenes);
   record->val_reg = sums[2] / static_cast<double>(scenes);
   record->val_yaw = sums[3] / static_cast<double>(scenes);
+  record->val_kl = sums[4] / static_cast<double>(scenes);
   record->val = metrics;
   return {};
 }
@@ -373,25 +419,27 @@ Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
 
 Status Trainer::write_metrics() const {
   std::string jsonl, csv;
-  csv = "epoch,lr,train_loss,train_cls,train_reg,train_yaw,train_scenes,train_seconds,val_loss,"
-        "val_cls,val_reg,val_yaw,val_scenes,val_minade_1,val_minfde_1,val_mr_1,val_brier_fde_1,"
+  csv = "epoch,lr,train_loss,train_cls,train_reg,train_yaw,train_kl,train_scenes,train_seconds,"
+        "val_loss,val_cls,val_reg,val_yaw,val_kl,val_scenes,val_minade_1,val_minfde_1,val_mr_1,val_brier_fde_1,"
         "val_minade_k,val_minfde_k,val_mr_k,val_brier_fde_k,best\n";
   for (const auto& r : summary_.history) {
     jsonl += to_json(r).dump() + "\n";
     char line[1024];
     if (r.validated) {
       std::snprintf(line, sizeof(line),
-                    "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,%.9g,%.9g,%.9g,%.9g,%ld,%.9g,%.9g,%.9g,"
-                    "%.9g,%.9g,%.9g,%.9g,%.9g,%d\n",
+                    "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.9g,"
+                    "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n",
                     static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
-                    r.train_yaw, static_cast<long>(r.train_scenes), r.train_seconds, r.val_loss,
-                    r.val_cls, r.val_reg, r.val_yaw, static_cast<long>(r.val.num_scenes),
+                    r.train_yaw, r.train_kl, static_cast<long>(r.train_scenes), r.train_seconds,
+                    r.val_loss, r.val_cls, r.val_reg, r.val_yaw, r.val_kl,
+                    static_cast<long>(r.val.num_scenes),
                     r.val.minade_1, r.val.minfde_1, r.val.mr_1, r.val.brier_fde_1, r.val.minade_k,
                     r.val.minfde_k, r.val.mr_k, r.val.brier_fde_k, r.best ? 1 : 0);
     } else {
-      std::snprintf(line, sizeof(line), "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,,,,,,,,,,,,,,%d\n",
+      std::snprintf(line, sizeof(line),
+                    "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,,,,,,,,,,,,,,,%d\n",
                     static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
-                    r.train_yaw, static_cast<long>(r.train_scenes), r.train_seconds,
+                    r.train_yaw, r.train_kl, static_cast<long>(r.train_scenes), r.train_seconds,
                     r.best ? 1 : 0);
     }
     csv += line;

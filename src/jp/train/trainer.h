@@ -1,4 +1,5 @@
-// The training loop (simpl-reference.md §5, paper Section V): Adam, an epoch-stepped LR schedule,
+// The training loop (simpl-reference.md §5, paper Section V) for every paper model (the
+// configuration picks the architecture and the loss): Adam, an epoch-stepped LR schedule,
 // shuffled batches from the scene cache with the reference flip augmentation, validation with
 // SIMPL's evaluator, metrics per epoch (metrics.csv, metrics.jsonl), atomic checkpoints every
 // epoch (last.ckpt) and on the best validation brier-minFDE (best.ckpt), and exact resume.
@@ -18,7 +19,7 @@
 
 #include "jp/core/status.h"
 #include "jp/data/scene_dataset.h"
-#include "jp/models/simpl/simpl_model.h"
+#include "jp/models/motion_model.h"
 #include "jp/train/simpl_evaluator.h"
 #include "jp/train/train_config.h"
 
@@ -34,10 +35,12 @@ struct EpochRecord {
   int64_t epoch = 0;  // 0-based
   double lr = 0;
   double train_loss = 0, train_cls = 0, train_reg = 0, train_yaw = 0;  // means over batches
+  double train_kl = 0;  // beta * KL (ELBO runs)
   int64_t train_scenes = 0;
   double train_seconds = 0;
   bool validated = false;
   double val_loss = 0, val_cls = 0, val_reg = 0, val_yaw = 0;  // means over scenes
+  double val_kl = 0;
   SimplEvalMetrics val;
   bool best = false;  // best validation brier_fde_k so far
 };
@@ -70,7 +73,7 @@ class Trainer {
   // loss (the last good checkpoint stays), data or checkpoint I/O failures.
   Expected<TrainSummary> run(int64_t stop_epoch = -1);
 
-  models::SimplModel& model();
+  models::MotionModelImpl& model();
   const TrainConfig& config() const { return config_; }
 
  private:

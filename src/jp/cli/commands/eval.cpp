@@ -1,5 +1,5 @@
 // `jointpred eval --predictions FILE --data DIR [--json OUT]` or
-// `jointpred eval --checkpoint F --data DIR [--worlds recombine|naive] [--json OUT]`: the AV2
+// `jointpred eval --checkpoint F --data DIR [--worlds auto|recombine|naive|scene] [--json OUT]`: the AV2
 // multi-world metrics (minSADE, minSFDE, actorMR, actorCR, brier-minSFDE) and the single-agent
 // metrics of the focal agent (minADE, minFDE, MR, brier-minFDE), scenario-averaged at K worlds,
 // as a table like the paper's Table I, and as JSON. Ground truth always comes from the scenario
@@ -30,8 +30,9 @@ struct EvalCliOptions {
   std::string checkpoint;
   std::string data;
   std::string json_out;
-  std::string worlds = "recombine";
+  std::string worlds = "auto";
   int num_worlds = 6;
+  uint64_t seed = 0;
   int threads = 0;
   std::string device = "cpu";
 };
@@ -131,13 +132,14 @@ int run_eval(const EvalCliOptions& cli) {
     options.threads = cli.threads;
     options.device = cli.device;
     options.num_worlds = cli.num_worlds;
-    const auto assembly = joint::parse_world_assembly(cli.worlds);
-    if (!assembly) throw CommandError("--worlds: '" + cli.worlds + "' is not one of: recombine, naive");
+    auto assembly = predict::parse_worlds_choice(cli.worlds);
+    if (!assembly) throw CommandError(assembly.error());
     options.worlds = *assembly;
+    options.seed = cli.seed;
     auto result = predict::predict_dataset(options);
     if (!result) throw CommandError(result.error());
     forecasts = std::move(result->forecasts);
-    source = cli.checkpoint + " (" + cli.worlds + ")";
+    source = cli.checkpoint + " (" + std::string(joint::to_string(result->worlds)) + ")";
   }
   if (forecasts.empty()) throw CommandError("eval: no forecasts to evaluate");
   attach_ground_truth(forecasts, cli.data);
@@ -193,7 +195,9 @@ Command add_eval_command(CLI::App& root) {
   app->add_option("--checkpoint", o->checkpoint, "predict with this checkpoint first");
   app->add_option("--data", o->data, "AV2 data with futures (ground truth)")->required();
   app->add_option("--json", o->json_out, "write the metrics as JSON here");
-  app->add_option("--worlds", o->worlds, "with --checkpoint: recombine or naive");
+  app->add_option("--worlds", o->worlds,
+                  "with --checkpoint: auto (the model's training), recombine, naive or scene");
+  app->add_option("--seed", o->seed, "with --checkpoint: latent sampling seed (CVAE)");
   app->add_option("--num-worlds", o->num_worlds, "with --checkpoint: K")->check(CLI::Range(1, 64));
   app->add_option("--threads", o->threads, "torch + OpenBLAS threads (0: all cores)")
       ->check(CLI::NonNegativeNumber);

@@ -1,4 +1,4 @@
-// `jointpred predict --checkpoint F --data DIR --out FILE [--worlds recombine|naive]
+// `jointpred predict --checkpoint F --data DIR --out FILE [--worlds auto|recombine|naive|scene]
 // [--submission multi|single [--submission-out F.parquet]] [--with-gt]`: forecasts of the scored
 // actors of every scenario in the city frame, K worlds, as JSON (eval/forecast_json.h), and
 // optionally the AV2 challenge submission Parquet (av2/submission.h).
@@ -21,8 +21,9 @@ struct PredictCliOptions {
   std::string checkpoint;
   std::string data;
   std::string out;
-  std::string worlds = "recombine";
+  std::string worlds = "auto";
   int num_worlds = 6;
+  uint64_t seed = 0;
   bool with_gt = false;
   std::string submission;      // "", multi, single
   std::string submission_out;  // default: <out>.parquet beside the JSON
@@ -40,9 +41,10 @@ int run_predict(const PredictCliOptions& cli) {
   options.batch_size = cli.batch_size;
   options.num_worlds = cli.num_worlds;
   options.with_gt = cli.with_gt;
-  const auto assembly = joint::parse_world_assembly(cli.worlds);
-  if (!assembly) throw CommandError("--worlds: '" + cli.worlds + "' is not one of: recombine, naive");
+  auto assembly = predict::parse_worlds_choice(cli.worlds);
+  if (!assembly) throw CommandError(assembly.error());
   options.worlds = *assembly;
+  options.seed = cli.seed;
   auto result = predict::predict_dataset(options);
   if (!result) throw CommandError(result.error());
   if (result->forecasts.empty()) throw CommandError(cli.data + ": no scenario could be predicted");
@@ -51,7 +53,7 @@ int run_predict(const PredictCliOptions& cli) {
   }
   std::printf("predicted %zu scenarios (%zu skipped) with %s, %d worlds (%s) -> %s\n",
               result->forecasts.size(), result->skipped.size(), result->model_description.c_str(),
-              cli.num_worlds, cli.worlds.c_str(), cli.out.c_str());
+              cli.num_worlds, std::string(joint::to_string(result->worlds)).c_str(), cli.out.c_str());
   std::printf("time: load+preprocess %.2f s, forward %.2f s, world assembly %.3f s\n",
               result->load_seconds, result->forward_seconds, result->assemble_seconds);
   if (!cli.submission.empty()) {
@@ -81,7 +83,10 @@ Command add_predict_command(CLI::App& root) {
   app->add_option("--checkpoint", o->checkpoint, "jointpred or SIMPL checkpoint")->required();
   app->add_option("--data", o->data, "AV2 tree, split, scenario folder or file")->required();
   app->add_option("--out", o->out, "forecast JSON file")->required();
-  app->add_option("--worlds", o->worlds, "recombine (beam search over marginal modes) or naive");
+  app->add_option("--worlds", o->worlds,
+                  "auto (the model's training: recombine for marginal, scene for joint models), "
+                  "recombine (beam search over marginal modes), naive or scene");
+  app->add_option("--seed", o->seed, "latent sampling seed of generative models (CVAE)");
   app->add_option("--num-worlds", o->num_worlds, "K")->check(CLI::Range(1, 64));
   app->add_flag("--with-gt", o->with_gt, "include the ground truth where the future exists");
   app->add_option("--submission", o->submission, "also write the AV2 submission: multi or single")

@@ -33,25 +33,11 @@ struct TrainOptions {
   int threads = -1;                  // overrides run.threads
 };
 
-// The cache of one split: an existing cache, or the split of an AV2 tree preprocessed into
-// run_dir/cache/<split>. Empty path: the split does not exist.
 fs::path resolve_split(const fs::path& data, const std::string& split, const fs::path& run_dir,
                        int threads) {
-  if (data::is_scene_cache(data / split)) return data / split;
-  if (!fs::is_directory(data / split)) return {};
-  const fs::path cache = run_dir / "cache" / split;
-  if (data::is_scene_cache(cache)) return cache;  // preprocessed by an earlier (resumed) run
-  auto index = av2::discover_dataset(data / split);
-  if (!index) throw CommandError(index.error());
-  data::CacheBuildOptions options;
-  options.threads = threads > 0 ? threads : 0;
-  log::info("train: preprocessing {} scenarios of {} into {}", index->scenarios.size(),
-            (data / split).string(), cache.string());
-  auto built = data::build_scene_cache(*index, cache, options);
-  if (!built) throw CommandError(built.error());
-  if (built->scenes == 0) throw CommandError((data / split).string() + ": no usable scenario");
-  log::info("train: {} scenes cached, {} skipped", built->scenes, built->skipped.size());
-  return cache;
+  auto cache = data::prepare_split_cache(data, split, run_dir / "cache", threads);
+  if (!cache) throw CommandError(cache.error());
+  return *cache;
 }
 
 int run_train(const TrainOptions& options) {

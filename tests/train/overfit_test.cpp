@@ -1,0 +1,120 @@
+// Every paper model learns a handful of synthetic scenes through the real trainer, in a budget
+// that fits CI. SIMPL's marginal loss over-fits them (the regression falls by a large factor and
+// the focal minFDE ends well below constant velocity). The scene-level models and the CVAE must
+// fit every actor of a scene with one mode, which first stalls at the "stay where you are"
+// predictor of these mostly parked scenes and then needs a small step (docs/models.md); in this
+// budget they must show a clear fall of the regression, not yet a large one.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "jp/data/scene_cache.h"
+#include "jp/scene/feature_layout.h"
+#include "jp/scene/simpl_scene.h"
+#include "jp/synth/generator.h"
+#include "jp/train/trainer.h"
+#include "support/shared_dir.h"
+
+namespace jp::train {
+namespace {
+
+constexpr int64_t kScenes = 3;
+
+// `kScenes` synthetic scenes (with futures) in a cache; the same cache trains and validates.
+const std::filesystem::path& cache() {
+  static const std::filesystem::path dir = [] {
+    const auto root = jp::testing::make_temp_dir("jp-overfit-cache");
+    synth::GeneratorConfig generator_config;
+    generator_config.seed = 21;
+    // Small scenes (a straight road, light traffic) keep the many steps the test needs cheap.
+    generator_config.layouts = {synth::LayoutKind::kStraight};
+    generator_config.min_traffic_level = 0.2;
+    generator_config.max_traffic_level = 0.3;
+    generator_config.min_pedestrian_level = 0.0;
+    generator_config.max_pedestrian_level = 0.1;
+    const synth::ScenarioGenerator generator(generator_config);
+    scene::SceneOptions options;
+    auto writer = data::CacheWriter::create(root, options, kScenes, 4);
+    EXPECT_TRUE(writer) << writer.error();
+    for (int64_t i = 0; i < kScenes; ++i) {
+      const auto generated = generator.generate(i);
+      auto built = scene::build_simpl_scene(generated.scenario, generated.map, options);
+      EXPECT_TRUE(built) << built.error();
+      EXPECT_TRUE((*writer)->add(i, data::encode_cache_record(*built)));
+    }
+    EXPECT_TRUE((*writer)->finish());
+    return root;
+  }();
+  return dir;
+}
+
+// Constant-velocity focal FDE of the cached scenes, from the actor-frame history: the last
+// observed velocity carried over the 6 s horizon, against the focal's last future step.
+double constant_velocity_fde() {
+  auto dataset = data::SceneDataset::open(cache(), {});
+  EXPECT_TRUE(dataset) << dataset.error();
+  double sum = 0;
+  for (int64_t i = 0; i < kScenes; ++i) {
+    auto scene = dataset->get(i);
+    EXPECT_TRUE(scene) << scene.error();
+    // Focal = row 0, in its own frame (origin at its last observed position).
+    const auto v = scene->actors[0].select(1, scene->actors.size(2) - 1).narrow(0, scene::kActorVx, 2);
+    const auto end = scene->pos_fut[0][59];
+    sum += (v * 6.0 - end).norm().item<double>();
+  }
+  return sum / kScenes;
+}
+
+struct Case {
+  const char* name;
+  std::vector<std::string> set;
+  double reg_factor;  // the regression loss must fall by this factor
+  double fde_ratio;   // focal minFDE6 must end below this fraction of constant velocity; 0: unchecked
+};
+
+class Overfit : public ::testing::TestWithParam<Case> {};
+
+TEST_P(Overfit, LossFallsAndMinFdeEndsWellBelowConstantVelocity) {
+  const auto& c = GetParam();
+  std::vector<std::string> set = {"model.d_embed=32", "model.n_scene_head=4",
+                                  "model.n_scene_layer=2", "model.cvae_sft_layers=1",
+                                  "model.dropout=0", "data.augment=false", "run.batch_size=1",
+                                  "run.val_every=100000", "run.threads=1", "run.seed=3"};
+  set.insert(set.end(), c.set.begin(), c.set.end());
+  auto config = load_train_config("", set);
+  ASSERT_TRUE(config) << config.error();
+  const auto run_dir = jp::testing::make_temp_dir(std::string("jp-overfit-") + c.name);
+  auto trainer = Trainer::create(*config, {cache(), cache()}, run_dir, false);
+  ASSERT_TRUE(trainer) << trainer.error();
+  auto summary = (*trainer)->run();
+  ASSERT_TRUE(summary) << summary.error();
+  const auto& first = summary->history.front();
+  const auto& last = summary->history.back();
+  ASSERT_TRUE(last.validated);
+  std::printf("%s: %zu epochs, %.1f s\n", c.name, summary->history.size(), [&] {
+    double t = 0;
+    for (const auto& r : summary->history) t += r.train_seconds;
+    return t;
+  }());
+  const double cv = constant_velocity_fde();
+  std::printf("%s: loss %.3f -> %.3f (reg %.3f -> %.3f), focal minFDE6 %.3f m, constant velocity "
+              "%.3f m\n", c.name, first.train_loss, last.train_loss, first.train_reg,
+              last.train_reg, last.val.minfde_k, cv);
+  EXPECT_LT(last.train_reg, first.train_reg / c.reg_factor) << c.name;
+  if (c.fde_ratio > 0) EXPECT_LT(last.val.minfde_k, c.fde_ratio * cv) << c.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    PaperModels, Overfit,
+    ::testing::Values(
+        Case{"marginal", {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2", "optim.decay_epoch=50"}, 5.0, 0.7},
+        Case{"joint_loss", {"loss.kind=scene", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
+        Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
+        Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
+        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=120", "optim.lr=1e-3", "optim.decay_epoch=115"}, 1.12, 0}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+}  // namespace
+}  // namespace jp::train
