@@ -11,4 +11,8 @@ if(JP_WITH_TORCH)
   jp_add_test(pipeline_test SOURCES pipeline_test.cpp DEPS nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(pipeline_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")
   add_dependencies(pipeline_test jointpred)
+  jp_add_test(experiment_test SOURCES experiment_test.cpp DEPS nlohmann_json::nlohmann_json
+              LABELS unit)
+  target_compile_definitions(experiment_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")
+  add_dependencies(experiment_test jointpred)
 endif()

@@ -1,0 +1,94 @@
+// `jointpred experiment --models m1,m2,... --data DIR --out DIR [--configs DIR] [--overlay FILE]
+// [--set key=value ...]`: trains (or loads) each model, evaluates it on the validation split and
+// times it, and writes the paper's Tables I and II (experiment/experiment.h).
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "jp/cli/command.h"
+#include "jp/experiment/experiment.h"
+
+namespace jp::cli {
+
+namespace {
+
+struct ExperimentCliOptions {
+  std::string models;
+  std::string data;
+  std::string out;
+  std::string configs = "configs/paper";
+  std::string overlay;
+  std::vector<std::string> set;
+  int threads = 0;
+  int num_worlds = 6;
+  int sample_repeats = 3;
+  int64_t timing_scenes = 0;
+  int timing_repeats = 3;
+};
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+int run_experiment_command(const ExperimentCliOptions& cli) {
+  experiment::ExperimentOptions options;
+  options.models = split_list(cli.models);
+  if (cli.models == "all") {
+    options.models.clear();
+    for (const auto& m : experiment::kPaperModels) options.models.push_back(m.name);
+  }
+  if (options.models.empty()) throw CommandError("--models: no model names");
+  options.data = cli.data;
+  options.out = cli.out;
+  options.config_dir = cli.configs;
+  options.overlay = cli.overlay;
+  options.overrides = cli.set;
+  options.threads = cli.threads;
+  options.num_worlds = cli.num_worlds;
+  options.sample_repeats = cli.sample_repeats;
+  options.max_timing_scenes = cli.timing_scenes;
+  options.timing_repeats = cli.timing_repeats;
+  auto result = experiment::run_experiment(options);
+  if (!result) throw CommandError(result.error());
+  std::printf("%s", experiment::tables_markdown(*result, options.num_worlds).c_str());
+  std::printf("\ntables -> %s, %s\n", result->markdown.c_str(), result->json.c_str());
+  return 0;
+}
+
+}  // namespace
+
+Command add_experiment_command(CLI::App& root) {
+  auto o = std::make_shared<ExperimentCliOptions>();
+  CLI::App* app = root.add_subcommand(
+      "experiment", "train/load, evaluate and time several models; write Tables I and II");
+  app->add_option("--models", o->models,
+                  "comma-separated configuration names, or all (the six paper models)")
+      ->required();
+  app->add_option("--data", o->data, "AV2 tree with train/ and val/ splits")->required();
+  app->add_option("--out", o->out, "results folder (runs/, cache/, tables.md, results.json)")
+      ->required();
+  app->add_option("--configs", o->configs, "folder of <model>.yaml configurations");
+  app->add_option("--overlay", o->overlay, "YAML applied on top of every model's configuration");
+  app->add_option("--set", o->set, "override a configuration key: key=value (repeatable)");
+  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (0: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--num-worlds", o->num_worlds, "K")->check(CLI::Range(1, 64));
+  app->add_option("--sample-repeats", o->sample_repeats,
+                  "generative models: evaluations with sampling seeds 0..n-1")
+      ->check(CLI::Range(1, 100));
+  app->add_option("--timing-scenes", o->timing_scenes, "validation scenes timed (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--timing-repeats", o->timing_repeats, "timed runs per scene (median)")
+      ->check(CLI::Range(1, 100));
+  return {app, [o] { return run_experiment_command(*o); }};
+}
+
+}  // namespace jp::cli

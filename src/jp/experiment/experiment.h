@@ -1,0 +1,91 @@
+// The paper's experiment (`jointpred experiment`): train (or load) each model, evaluate it on the
+// validation split with the AV2 multi-world metrics (Table I), measure its inference time per
+// scene and fit T = g0 + ga N_a + gl N_l (Table II), and write both tables as Markdown and JSON.
+//
+// Model names are configuration files `<config_dir>/<name>.yaml` (configs/paper/ holds the six
+// paper models under the names of kPaperModels); an overlay file (e.g. configs/study/cpu.yaml)
+// and --set overrides apply on top of each. Runs live in <out>/runs/<name>; a finished run is
+// loaded instead of retrained, an unfinished one resumed (its stored configuration must equal the
+// requested one). Evaluation uses each run's last checkpoint (the validation split also selects
+// best.ckpt, so scoring best.ckpt on it would be optimistic).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "jp/core/status.h"
+#include "jp/eval/metrics.h"
+#include "jp/eval/timing_fit.h"
+
+namespace jp::experiment {
+
+struct PaperModel {
+  const char* name;          // configuration name
+  const char* row;           // Table I/II row label
+  const char* mean_row;      // generative: the row of variant b (prior mean first); else null
+  const char* timing_row;    // Table II row label
+};
+// The six models of the paper, in table order.
+extern const std::vector<PaperModel> kPaperModels;
+
+struct ExperimentOptions {
+  std::vector<std::string> models;      // configuration names
+  std::filesystem::path data;           // AV2 tree (or cache root) with train/ and val/
+  std::filesystem::path out;            // results folder
+  std::filesystem::path config_dir = "configs/paper";
+  std::filesystem::path overlay;        // optional YAML applied on top of every model's config
+  std::vector<std::string> overrides;   // key=value, after the overlay
+  int threads = 0;                      // torch + OpenBLAS threads; 0: all cores
+  int num_worlds = 6;                   // K
+  int sample_repeats = 3;               // generative models: evaluations with seeds 0..n-1
+  int64_t max_timing_scenes = 0;        // scenes timed per model; 0: every validation scene
+  int timing_repeats = 3;               // timed runs per scene (the median counts)
+};
+
+// A metric over repeated evaluations (one value for deterministic models: std 0).
+struct Stat {
+  double mean = 0, std = 0;
+  int count = 0;
+};
+
+struct TableOneRow {
+  std::string model;  // configuration name
+  std::string row;    // label
+  bool generative = false;
+  Stat min_sfde, min_sade, actor_mr, actor_cr;  // multi-world, K worlds
+  Stat min_fde, min_ade, miss_rate;             // single-agent (focal), for reference
+  int num_scenarios = 0;
+};
+
+struct TableTwoRow {
+  std::string model;
+  std::string row;
+  eval::TimingFit fit;  // ms
+};
+
+struct ModelRun {
+  std::string model;
+  std::filesystem::path run_dir;
+  std::string status;  // "trained", "resumed", "loaded"
+  int64_t epochs = 0;
+  double train_seconds = 0;
+  double final_train_loss = 0;
+};
+
+struct ExperimentResult {
+  std::vector<ModelRun> runs;
+  std::vector<TableOneRow> table_one;
+  std::vector<TableTwoRow> table_two;
+  std::filesystem::path markdown;  // <out>/tables.md
+  std::filesystem::path json;      // <out>/results.json
+};
+
+Expected<ExperimentResult> run_experiment(const ExperimentOptions& options);
+
+// The two tables as Markdown (same rows and columns as the paper's Tables I and II).
+std::string tables_markdown(const ExperimentResult& result, int num_worlds);
+
+}  // namespace jp::experiment
