@@ -1,0 +1,137 @@
+// Inference time of the paper models (Table II's shape, not its GPU numbers), 1 thread, eval
+// mode, torch::InferenceMode, paper widths (D = 128, K = 6; four SFT layers for (1)-(4), 2 + 2
+// at inference for the CVAE), random inputs (the time does not depend on the weights).
+//
+// BM_PaperModel/<model>/<N_a>/<N_l>: forward of one scene plus the world assembly of the model:
+//   (1) recombination of all N_a actors' marginal modes (beam search, K = 6), (2)-(4) the scene
+//   modes as they are, (5/6) K = 6 prior samples decoded as one batch. Counter assembly_ms.
+// BM_PaperModelFit/<model>: the same over the grid N_a in {8, 16, 32, 64} x N_l in {32, 64, 128,
+//   256} (median of 3 per point) and the paper's fit T = g0 + ga N_a + gl N_l: counters g0_ms,
+//   ga_ms, gl_ms, r2, mean_ms.
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "jp/eval/timing_fit.h"
+#include "jp/joint/recombination.h"
+#include "jp/models/model_factory.h"
+#include "jp/models/threads.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const char* const kModels[] = {"marginal_recombination", "joint_loss", "multi_mlp",
+                               "anchor_transformer", "cvae"};
+
+std::shared_ptr<jp::models::MotionModelImpl>& model(int index) {
+  static std::vector<std::shared_ptr<jp::models::MotionModelImpl>> models = [] {
+    std::vector<std::shared_ptr<jp::models::MotionModelImpl>> out;
+    for (int i = 0; i < 5; ++i) {
+      jp::models::ModelSpec spec;
+      spec.simpl = jp::models::SimplOptions();  // paper widths
+      if (i == 2) spec.decoder = jp::models::DecoderKind::kMultiMlp;
+      if (i == 3) spec.decoder = jp::models::DecoderKind::kAnchorTransformer;
+      if (i == 4) spec.kind = jp::models::ModelKind::kCvae;
+      torch::manual_seed(0);
+      auto m = jp::models::make_model(spec);
+      m->eval();
+      out.push_back(m);
+    }
+    return out;
+  }();
+  return models[static_cast<size_t>(index)];
+}
+
+jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
+  torch::manual_seed(na * 1000 + nl);
+  jp::data::SceneBatch batch;
+  batch.actors = torch::randn({na, 14, 48});
+  batch.lanes = torch::randn({nl, 10, 16});
+  batch.rpe = {torch::rand({5, na + nl, na + nl})};
+  batch.num_actors = {na};
+  batch.num_lanes = {nl};
+  return batch;
+}
+
+// One inference: forward + world assembly; returns (total ms, assembly ms).
+std::pair<double, double> infer(int index, const jp::data::SceneBatch& batch) {
+  c10::InferenceMode guard;
+  const auto t0 = Clock::now();
+  const auto out = model(index)->forward(batch);
+  const auto t1 = Clock::now();
+  if (index == 0) {
+    // Recombination over every actor of the scene (the paper's post-processing).
+    const auto probs = out.probs.to(torch::kFloat64).contiguous();
+    const auto* p = probs.data_ptr<double>();
+    const auto modes = jp::joint::top_k_joint_modes(
+        std::span<const double>(p, static_cast<size_t>(probs.numel())),
+        static_cast<int>(probs.size(0)), static_cast<int>(probs.size(1)), 6);
+    benchmark::DoNotOptimize(modes.data());
+  }
+  benchmark::DoNotOptimize(out.trajectories.data_ptr());
+  const auto t2 = Clock::now();
+  return {std::chrono::duration<double, std::milli>(t2 - t0).count(),
+          std::chrono::duration<double, std::milli>(t2 - t1).count()};
+}
+
+void BM_PaperModel(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int index = static_cast<int>(state.range(0));
+  const auto batch = random_scene(state.range(1), state.range(2));
+  infer(index, batch);  // warm-up
+  double assembly = 0;
+  for (auto _ : state) assembly += infer(index, batch).second;
+  state.SetLabel(kModels[index]);
+  state.counters["assembly_ms"] = assembly / static_cast<double>(state.iterations());
+}
+
+void BM_PaperModelFit(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int index = static_cast<int>(state.range(0));
+  jp::eval::TimingFit fit;
+  for (auto _ : state) {
+    std::vector<jp::eval::TimingSample> samples;
+    for (const int64_t na : {8, 16, 32, 64}) {
+      for (const int64_t nl : {32, 64, 128, 256}) {
+        const auto batch = random_scene(na, nl);
+        infer(index, batch);
+        std::vector<double> ms;
+        for (int r = 0; r < 3; ++r) ms.push_back(infer(index, batch).first);
+        std::sort(ms.begin(), ms.end());
+        samples.push_back({static_cast<double>(na), static_cast<double>(nl), ms[1]});
+      }
+    }
+    auto fitted = jp::eval::fit_timing(samples);
+    if (!fitted) {
+      state.SkipWithError(fitted.error().c_str());
+      return;
+    }
+    fit = *fitted;
+  }
+  state.SetLabel(kModels[index]);
+  state.counters["g0_ms"] = fit.g0;
+  state.counters["ga_ms"] = fit.ga;
+  state.counters["gl_ms"] = fit.gl;
+  state.counters["r2"] = fit.r2;
+  state.counters["mean_ms"] = fit.mean_ms;
+}
+
+void grid(benchmark::internal::Benchmark* b) {
+  for (int64_t m = 0; m < 5; ++m) {
+    for (const auto& [na, nl] : std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}}) {
+      b->Args({m, na, nl});
+    }
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_PaperModel)->Apply(grid)->Unit(benchmark::kMillisecond)->MinTime(0.5);
+BENCHMARK(BM_PaperModelFit)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+BENCHMARK_MAIN();
