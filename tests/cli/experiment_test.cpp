@@ -45,13 +45,15 @@ TEST(Experiment, TrainsEvaluatesTimesAndWritesBothTables) {
   ASSERT_EQ(first.exit_code, 0) << first.err;
   EXPECT_NE(first.out.find("(1) Marginal Recombination"), std::string::npos) << first.out;
   const std::string md = read(dir / "out" / "tables.md");
-  for (const char* row : {"(1) Marginal Recombination", "(5a) CVAE Small Beta",
+  for (const char* row : {"Constant velocity", "(1) Marginal Recombination", "(5a) CVAE Small Beta",
                           "(5b) CVAE Small Beta, prior mean first", "(5) CVAE Small Beta",
                           "minSFDE (K=6)", "actorCR (K=6)", "γa"}) {
     EXPECT_NE(md.find(row), std::string::npos) << row << "\n" << md;
   }
-  const auto j = nlohmann::json::parse(read(dir / "out" / "results.json"));
-  ASSERT_EQ(j["table_one"].size(), 3u);
+  auto j = nlohmann::json::parse(read(dir / "out" / "results.json"));
+  ASSERT_EQ(j["table_one"].size(), 4u);  // constant velocity + (1) + (5a) + (5b)
+  EXPECT_EQ(j["table_one"][0]["model"], "constant_velocity");
+  j["table_one"].erase(0);
   ASSERT_EQ(j["table_two"].size(), 2u);
   EXPECT_EQ(j["runs"][0]["status"], "trained");
   EXPECT_EQ(j["table_one"][1]["minSFDE"]["count"], 2);  // two sampling seeds
@@ -65,7 +67,7 @@ TEST(Experiment, TrainsEvaluatesTimesAndWritesBothTables) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   const auto j2 = nlohmann::json::parse(read(dir / "out" / "results.json"));
   EXPECT_EQ(j2["runs"][0]["status"], "loaded");
-  EXPECT_EQ(j2["table_one"][0]["minSFDE"], j["table_one"][0]["minSFDE"]);
+  EXPECT_EQ(j2["table_one"][1]["minSFDE"], j["table_one"][0]["minSFDE"]);
   // Another configuration in the same folder is refused, not mixed in.
   const auto other = run(base + kTiny + " --set optim.lr=0.01");
   EXPECT_NE(other.exit_code, 0);

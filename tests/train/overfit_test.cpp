@@ -74,9 +74,11 @@ struct Case {
   double fde_ratio;   // focal minFDE6 must end below this fraction of constant velocity; 0: unchecked
 };
 
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
 class Overfit : public ::testing::TestWithParam<Case> {};
 
-TEST_P(Overfit, LossFallsAndMinFdeEndsWellBelowConstantVelocity) {
+TEST_P(Overfit, LearnsAHandfulOfScenes) {
   const auto& c = GetParam();
   std::vector<std::string> set = {"model.d_embed=32", "model.n_scene_head=4",
                                   "model.n_scene_layer=2", "model.cvae_sft_layers=1",

@@ -206,6 +206,32 @@ Expected<eval::TimingFit> time_model(const fs::path& ckpt, const std::vector<Tim
   return eval::fit_timing(samples);
 }
 
+// The constant-velocity reference row: one world per scenario, every scored actor extrapolated
+// from its last observed state (predict::constant_velocity_forecast).
+Expected<TableOneRow> constant_velocity_row(const fs::path& val_data) {
+  JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(val_data));
+  std::vector<eval::Forecast> forecasts;
+  for (const auto& files : index.scenarios) {
+    auto loaded = av2::load_scenario(files);
+    if (!loaded || !loaded->scenario.has_future()) continue;
+    forecasts.push_back(predict::constant_velocity_forecast(loaded->scenario));
+  }
+  JP_ASSIGN_OR_RETURN(auto metrics, eval::evaluate_forecasts(forecasts));
+  const auto& a = metrics.aggregate;
+  TableOneRow row;
+  row.model = "constant_velocity";
+  row.row = "Constant velocity (1 world, reference)";
+  row.min_sfde = stat_of({a.min_sfde});
+  row.min_sade = stat_of({a.min_sade});
+  row.actor_mr = stat_of({a.actor_mr});
+  row.actor_cr = stat_of({a.actor_cr});
+  row.min_fde = stat_of({a.min_fde});
+  row.min_ade = stat_of({a.min_ade});
+  row.miss_rate = stat_of({a.miss_rate});
+  row.num_scenarios = a.num_scenarios;
+  return row;
+}
+
 nlohmann::ordered_json stat_json(const Stat& s) {
   return {{"mean", s.mean}, {"std", s.std}, {"count", s.count}};
 }
@@ -341,6 +367,8 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   ExperimentResult result;
   result.markdown = options.out / "tables.md";
   result.json = options.out / "results.json";
+  JP_ASSIGN_OR_RETURN(auto reference_row, constant_velocity_row(val_data));
+  result.table_one.push_back(std::move(reference_row));
   for (size_t i = 0; i < options.models.size(); ++i) {
     const auto& name = options.models[i];
     const fs::path run_dir = options.out / "runs" / name;

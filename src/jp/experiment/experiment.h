@@ -7,7 +7,8 @@
 // and --set overrides apply on top of each. Runs live in <out>/runs/<name>; a finished run is
 // loaded instead of retrained, an unfinished one resumed (its stored configuration must equal the
 // requested one). Evaluation uses each run's last checkpoint (the validation split also selects
-// best.ckpt, so scoring best.ckpt on it would be optimistic).
+// best.ckpt, so scoring best.ckpt on it would be optimistic). Table I starts with a
+// constant-velocity reference row on the same scenarios.
 #pragma once
 
 #include <cstdint>
