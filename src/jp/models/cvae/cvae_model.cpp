@@ -2,10 +2,10 @@
 
 #include <torch/torch.h>
 
-#include <numeric>
 
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
+#include "jp/models/simpl/simpl_model.h"
 
 namespace jp::models {
 
@@ -91,24 +91,8 @@ CvaeModelImpl::CvaeModelImpl(const CvaeOptions& options) : options_(options) {
 
 CvaeModelImpl::Encoded CvaeModelImpl::encode(const data::SceneBatch& batch) {
   const auto& s = options_.simpl();
+  check_scene_batch(batch, s, "CvaeModel");
   const size_t scenes = batch.num_actors.size();
-  JP_CHECK(scenes >= 1 && batch.num_lanes.size() == scenes && batch.rpe.size() == scenes,
-           "CvaeModel: num_actors, num_lanes and rpe must have one entry per scene");
-  JP_CHECK(batch.actors.dim() == 3 && batch.actors.size(1) == s.actor_channels() &&
-               batch.actors.size(2) == s.actor_steps(),
-           "CvaeModel: actors must be [sum N_a, ", s.actor_channels(), ", ", s.actor_steps(),
-           "], got ", batch.actors.sizes());
-  JP_CHECK(batch.lanes.dim() == 3 && batch.lanes.size(1) == s.lane_nodes() &&
-               batch.lanes.size(2) == s.lane_channels(),
-           "CvaeModel: lanes must be [sum N_l, ", s.lane_nodes(), ", ", s.lane_channels(),
-           "], got ", batch.lanes.sizes());
-  const int64_t total_actors =
-      std::accumulate(batch.num_actors.begin(), batch.num_actors.end(), int64_t{0});
-  const int64_t total_lanes =
-      std::accumulate(batch.num_lanes.begin(), batch.num_lanes.end(), int64_t{0});
-  JP_CHECK(total_actors == batch.actors.size(0) && total_lanes == batch.lanes.size(0),
-           "CvaeModel: num_actors/num_lanes sum to ", total_actors, "/", total_lanes,
-           " but the batch has ", batch.actors.size(0), "/", batch.lanes.size(0), " rows");
   Encoded enc;
   enc.actors = proj_actor->forward(actor_net(batch.actors));
   enc.lanes = proj_lane->forward(lane_net(batch.lanes));

@@ -39,30 +39,30 @@ SimplModelImpl::SimplModelImpl(const SimplOptions& options,
   pred_net = register_module("pred_net", std::move(decoder));
 }
 
-void SimplModelImpl::check_batch(const data::SceneBatch& batch) const {
+void check_scene_batch(const data::SceneBatch& batch, const SimplOptions& options, const char* who) {
   const size_t scenes = batch.num_actors.size();
-  JP_CHECK(scenes >= 1, "SimplModel: empty batch");
-  JP_CHECK(batch.num_lanes.size() == scenes && batch.rpe.size() == scenes,
-           "SimplModel: num_actors, num_lanes and rpe must have one entry per scene");
-  JP_CHECK(batch.actors.dim() == 3 && batch.actors.size(1) == options_.actor_channels() &&
-               batch.actors.size(2) == options_.actor_steps(),
-           "SimplModel: actors must be [sum N_a, ", options_.actor_channels(), ", ",
-           options_.actor_steps(), "], got ", batch.actors.sizes());
-  JP_CHECK(batch.lanes.dim() == 3 && batch.lanes.size(1) == options_.lane_nodes() &&
-               batch.lanes.size(2) == options_.lane_channels(),
-           "SimplModel: lanes must be [sum N_l, ", options_.lane_nodes(), ", ",
-           options_.lane_channels(), "], got ", batch.lanes.sizes());
+  JP_CHECK(scenes >= 1, who, ": empty batch");
+  JP_CHECK(batch.num_lanes.size() == scenes && batch.rpe.size() == scenes, who,
+           ": num_actors, num_lanes and rpe must have one entry per scene");
+  JP_CHECK(batch.actors.dim() == 3 && batch.actors.size(1) == options.actor_channels() &&
+               batch.actors.size(2) == options.actor_steps(),
+           who, ": actors must be [sum N_a, ", options.actor_channels(), ", ",
+           options.actor_steps(), "], got ", batch.actors.sizes());
+  JP_CHECK(batch.lanes.dim() == 3 && batch.lanes.size(1) == options.lane_nodes() &&
+               batch.lanes.size(2) == options.lane_channels(),
+           who, ": lanes must be [sum N_l, ", options.lane_nodes(), ", ",
+           options.lane_channels(), "], got ", batch.lanes.sizes());
   const int64_t total_actors =
       std::accumulate(batch.num_actors.begin(), batch.num_actors.end(), int64_t{0});
   const int64_t total_lanes =
       std::accumulate(batch.num_lanes.begin(), batch.num_lanes.end(), int64_t{0});
-  JP_CHECK(total_actors == batch.actors.size(0) && total_lanes == batch.lanes.size(0),
-           "SimplModel: num_actors/num_lanes sum to ", total_actors, "/", total_lanes,
+  JP_CHECK(total_actors == batch.actors.size(0) && total_lanes == batch.lanes.size(0), who,
+           ": num_actors/num_lanes sum to ", total_actors, "/", total_lanes,
            " but the batch has ", batch.actors.size(0), "/", batch.lanes.size(0), " rows");
 }
 
 EncoderOutput SimplModelImpl::encode(const data::SceneBatch& batch, bool need_lanes) {
-  check_batch(batch);
+  check_scene_batch(batch, options_, "SimplModel");
   const bool lanes_needed = need_lanes || pred_net->needs_lane_tokens();
   auto actors = actor_net(batch.actors);
   auto lanes = lane_net(batch.lanes);

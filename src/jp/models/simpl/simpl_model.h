@@ -20,6 +20,10 @@
 
 namespace jp::models {
 
+// Contract checks of a batch against the input widths of `options` (scene counts, tensor shapes,
+// row sums); `who` names the model in the message. Shared by every model on SIMPL's encoders.
+void check_scene_batch(const data::SceneBatch& batch, const SimplOptions& options, const char* who);
+
 class SimplModelImpl : public MotionModelImpl {
  public:
   // SIMPL with the MLP (Bezier) decoder.
@@ -45,8 +49,6 @@ class SimplModelImpl : public MotionModelImpl {
   std::shared_ptr<TrajectoryDecoderImpl> pred_net;
 
  private:
-  void check_batch(const data::SceneBatch& batch) const;
-
   SimplOptions options_;
 };
 TORCH_MODULE(SimplModel);
