@@ -4,7 +4,8 @@ add_executable(jointpred
   commands/parquet_cat.cpp
   commands/parquet_meta.cpp
   commands/synth.cpp
-  commands/demo.cpp)
+  commands/demo.cpp
+  commands/launch.cpp)
 target_include_directories(jointpred PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(jointpred PRIVATE jp::core jp::io jp::av2 jp::synth CLI11::CLI11 nlohmann_json::nlohmann_json jp_warnings)
 set_target_properties(jointpred PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

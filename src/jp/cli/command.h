@@ -27,6 +27,7 @@ Command add_parquet_cat_command(CLI::App& root);
 Command add_parquet_meta_command(CLI::App& root);
 Command add_synth_command(CLI::App& root);
 Command add_demo_command(CLI::App& root);
+Command add_launch_command(CLI::App& root);
 Command add_preprocess_command(CLI::App& root);  // only with JP_WITH_TORCH
 Command add_train_command(CLI::App& root);       // only with JP_WITH_TORCH
 Command add_predict_command(CLI::App& root);     // only with JP_WITH_TORCH

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
       jp::cli::add_parquet_meta_command(root),
       jp::cli::add_synth_command(root),
       jp::cli::add_demo_command(root),
+      jp::cli::add_launch_command(root),
 #ifdef JP_WITH_RENDER
       jp::cli::add_render_command(root),
       jp::cli::add_plot_run_command(root),

@@ -1,6 +1,16 @@
 jp_add_library(train
   SOURCES checkpoint_pickle.cpp checkpoint_archive.cpp checkpoint.cpp
-          config_registry.cpp train_config.cpp lr_schedule.cpp simpl_evaluator.cpp trainer.cpp
+          config_registry.cpp train_config.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
   PUBLIC_DEPS jp::models jp::losses jp::data
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json
   TORCH)
+# The NCCL process group exists only in a CUDA LibTorch (Debian's is CPU-only).
+if(TARGET torch_cuda)
+  set(_jp_nccl_default ON)
+else()
+  set(_jp_nccl_default OFF)
+endif()
+option(JP_WITH_NCCL "Build the NCCL process group (needs a CUDA LibTorch)" ${_jp_nccl_default})
+if(JP_WITH_NCCL)
+  set_source_files_properties(communicator.cpp PROPERTIES COMPILE_DEFINITIONS JP_WITH_NCCL)
+endif()

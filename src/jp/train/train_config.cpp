@@ -54,7 +54,8 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("data.max_val_scenes", "first N validation scenes only, 0 = all", &data.max_val_scenes);
 
   r.add("run.epochs", "epochs", &run.epochs);
-  r.add("run.batch_size", "scenes per training batch", &run.batch_size);
+  r.add("run.batch_size", "scenes per training batch (per rank)", &run.batch_size);
+  r.add("run.accumulate", "batches per optimizer step (gradient accumulation)", &run.accumulate);
   r.add("run.val_batch_size", "scenes per validation batch", &run.val_batch_size);
   r.add("run.val_every", "validate every N epochs", &run.val_every);
   r.add("run.seed", "random seed", &run.seed);
@@ -113,6 +114,7 @@ Status TrainConfig::validate() const {
   if (data.max_val_scenes < 0) return Error("data.max_val_scenes must be >= 0");
   if (run.epochs < 1) return Error("run.epochs must be >= 1");
   if (run.batch_size < 1) return Error("run.batch_size must be >= 1");
+  if (run.accumulate < 1) return Error("run.accumulate must be >= 1");
   if (run.val_batch_size < 1) return Error("run.val_batch_size must be >= 1");
   if (run.val_every < 1) return Error("run.val_every must be >= 1");
   if (run.threads < 0) return Error("run.threads must be >= 0");

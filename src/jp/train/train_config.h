@@ -58,7 +58,9 @@ struct DataConfig {
 
 struct RunConfig {
   int64_t epochs = 50;              // epochs to train
-  int64_t batch_size = 16;          // scenes per batch
+  int64_t batch_size = 16;          // scenes per batch (per rank in data-parallel training)
+  int64_t accumulate = 1;           // batches per optimizer step; the global batch of a step is
+                                    // batch_size x accumulate x ranks scenes
   int64_t val_batch_size = 16;      // scenes per validation batch
   int64_t val_every = 1;            // validate every N epochs (and after the last)
   uint64_t seed = 42;               // shuffling, dropout, augmentation, initialisation

@@ -31,10 +31,20 @@ uint64_t splitmix64(uint64_t& state) {
   return z ^ (z >> 31);
 }
 
-// torch's generator seed for the dropout masks of an epoch.
-uint64_t epoch_torch_seed(uint64_t seed, int64_t epoch) {
+// torch's generator seed for the dropout masks (and CVAE noise) of one batch: training slot
+// `slot` of step `step`, or validation batch `step` with slot -1.
+uint64_t batch_torch_seed(uint64_t seed, int64_t epoch, int64_t step, int64_t slot) {
   uint64_t state = seed ^ (0xD1B54A32D192ED03ull * static_cast<uint64_t>(epoch + 1));
+  state = splitmix64(state) ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(step + 1));
+  state = splitmix64(state) ^ (0xBF58476D1CE4E5B9ull * static_cast<uint64_t>(slot + 2));
   return splitmix64(state) >> 1;
+}
+
+// FNV-1a, for comparing configurations across ranks.
+uint64_t fnv1a(const std::string& text) {
+  uint64_t hash = 0xcbf29ce484222325ull;
+  for (const unsigned char c : text) hash = (hash ^ c) * 0x100000001b3ull;
+  return hash;
 }
 
 Expected<torch::Device> parse_device(const std::string& text) {
@@ -172,24 +182,72 @@ struct Trainer::State {
   std::string config_text;
   int64_t start_epoch = 0;
   std::optional<double> best_value;
+  std::shared_ptr<Communicator> comm;  // null: a single process
+  int rank = 0, world_size = 1;
 };
 
 Trainer::~Trainer() = default;
 
 models::MotionModelImpl& Trainer::model() { return *state_->model; }
 
+bool Trainer::is_rank0() const { return state_->rank == 0; }
+
 Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data,
-                                                   std::filesystem::path run_dir, bool resume) {
+                                                   std::filesystem::path run_dir, bool resume,
+                                                   std::shared_ptr<Communicator> comm) {
+  auto trainer = create_local(std::move(config), std::move(data), std::move(run_dir), resume, comm);
+  if (!comm) return trainer;
+  // One rank's failure (a bad run folder on rank 0, unreadable data on another) stops them all.
+  JP_RETURN_IF_ERROR(comm->agree(trainer.status(), "start-up"));
+  auto& s = *(*trainer)->state_;
+  // Same configuration and data everywhere, then rank 0's parameters and buffers everywhere
+  // (they are equal already when the seeds are; the broadcast makes it so whatever happened).
+  const std::string fingerprint = s.config_text + "\ntrain scenes " +
+                                  std::to_string(s.train_indices.size()) + "\nval scenes " +
+                                  std::to_string(s.val_indices.size());
+  JP_ASSIGN_OR_RETURN(const bool same, comm->all_equal(fnv1a(fingerprint), "configuration check"));
+  if (!same) {
+    return Error("rank " + std::to_string(s.rank) + ": the ranks differ in configuration or data "
+                 "(give every rank the same flags, --data and run folder)");
+  }
+  std::vector<torch::Tensor> state_tensors;
+  for (const auto& p : s.model->parameters()) state_tensors.push_back(p.data());
+  for (const auto& b : s.model->buffers()) state_tensors.push_back(b);
+  JP_RETURN_IF_ERROR(comm->broadcast(state_tensors, "parameter broadcast"));
+  if (s.rank == 0) {
+    log::info("data parallel: {} ranks ({}), global batch {} = {} ranks x {} x batch {}",
+              s.world_size, comm->backend(),
+              s.world_size * (*trainer)->config_.run.accumulate * (*trainer)->config_.run.batch_size,
+              s.world_size, (*trainer)->config_.run.accumulate, (*trainer)->config_.run.batch_size);
+  }
+  return trainer;
+}
+
+Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Data data,
+                                                         std::filesystem::path run_dir, bool resume,
+                                                         std::shared_ptr<Communicator> comm) {
   JP_RETURN_IF_ERROR(config.validate());
   std::unique_ptr<Trainer> trainer(new Trainer());
   trainer->config_ = config;
   trainer->run_dir_ = run_dir;
   trainer->state_ = std::make_unique<State>();
   auto& s = *trainer->state_;
+  s.comm = comm;
+  if (comm) {
+    s.rank = comm->rank();
+    s.world_size = comm->world_size();
+  }
   JP_ASSIGN_OR_RETURN(s.device, parse_device(config.run.device));
-  const int threads = config.run.threads > 0
-                          ? config.run.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (comm && s.device.is_cuda() && !s.device.has_index()) {
+    s.device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(comm->env().local_rank));
+  }
+  // run.threads 0: this machine's cores, shared by the ranks on it.
+  const int local_ranks = comm ? comm->env().local_world_size : 1;
+  const int threads =
+      config.run.threads > 0
+          ? config.run.threads
+          : std::max(1, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) /
+                            local_ranks);
   models::set_num_threads(threads);
 
   data::SceneDatasetOptions train_options;
@@ -216,12 +274,14 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
 
   std::error_code ec;
   const auto last = run_dir / kLastCheckpointName;
-  if (!resume && std::filesystem::exists(last, ec)) {
-    return Error(run_dir.string() + ": holds a run already (" + kLastCheckpointName +
-                 "); use --resume to continue it or another --out");
+  if (s.rank == 0) {  // the other ranks never write the run folder
+    if (!resume && std::filesystem::exists(last, ec)) {
+      return Error(run_dir.string() + ": holds a run already (" + kLastCheckpointName +
+                   "); use --resume to continue it or another --out");
+    }
+    std::filesystem::create_directories(run_dir, ec);
+    if (ec) return Error(run_dir.string() + ": cannot create run folder: " + ec.message());
   }
-  std::filesystem::create_directories(run_dir, ec);
-  if (ec) return Error(run_dir.string() + ": cannot create run folder: " + ec.message());
 
   torch::manual_seed(config.run.seed);  // initialisation
   try {
@@ -240,7 +300,9 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
 
   if (resume) {
     if (!std::filesystem::exists(last, ec)) {
-      return Error(run_dir.string() + ": nothing to resume (no " + kLastCheckpointName + ")");
+      return Error(run_dir.string() + ": nothing to resume (no " + kLastCheckpointName + ")" +
+                   (s.rank > 0 ? " on rank " + std::to_string(s.rank) +
+                                     "; every rank reads the run folder to resume" : ""));
     }
     JP_ASSIGN_OR_RETURN(auto checkpoint, load_checkpoint(last));
     JP_RETURN_IF_ERROR(load_state_dict(*s.model, checkpoint.model, last.string()));
@@ -275,8 +337,22 @@ Expected<std::unique_ptr<Trainer>> Trainer::create(TrainConfig config, Data data
   }
   trainer->summary_.first_epoch = s.start_epoch;
   trainer->summary_.epochs_done = s.start_epoch;
-  JP_RETURN_IF_ERROR(write_file_atomic(run_dir / kConfigName, s.config_text));
+  if (s.rank == 0) JP_RETURN_IF_ERROR(write_file_atomic(run_dir / kConfigName, s.config_text));
   return trainer;
+}
+
+Status Trainer::reduce_gradients(torch::Tensor* loss_terms) {
+  auto& s = *state_;
+  if (!s.comm) return {};
+  // Every parameter takes part (one without a gradient adds zeros), in a fixed order; the step's
+  // loss terms ride along in the last bucket.
+  std::vector<torch::Tensor> tensors;
+  for (auto& p : s.model->parameters()) {
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    tensors.push_back(p.grad());
+  }
+  tensors.push_back(*loss_terms);
+  return s.comm->all_reduce_sum(tensors, "gradient all-reduce");
 }
 
 Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
@@ -288,58 +364,82 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(record.lr);
   }
   s.model->train();
-  torch::manual_seed(epoch_torch_seed(config_.run.seed, epoch));
   s.train->set_epoch(static_cast<uint64_t>(epoch));
 
   const auto order = epoch_permutation(static_cast<int64_t>(s.train_indices.size()),
                                        config_.run.seed, epoch);
   const int64_t bs = config_.run.batch_size;
+  const int64_t accumulate = config_.run.accumulate;
+  const int64_t step_size = bs * accumulate * s.world_size;  // scenes per optimizer step
   const int64_t n = static_cast<int64_t>(order.size());
-  int64_t num_batches = config_.data.drop_last ? n / bs : (n + bs - 1) / bs;
-  if (num_batches == 0) num_batches = 1;  // fewer scenes than a batch: one short batch
-  Progress progress("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.run.epochs),
-                    num_batches);
+  int64_t num_steps = config_.data.drop_last ? n / step_size : (n + step_size - 1) / step_size;
+  if (num_steps == 0) num_steps = 1;  // fewer scenes than a step: one short step
+  std::optional<Progress> progress;
+  if (is_rank0()) {
+    progress.emplace("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.run.epochs),
+                     num_steps);
+  }
   const auto start = std::chrono::steady_clock::now();
   double sums[5] = {0, 0, 0, 0, 0};
-  for (int64_t b = 0; b < num_batches; ++b) {
-    std::vector<int64_t> indices;
-    for (int64_t i = b * bs; i < std::min(n, (b + 1) * bs); ++i) {
-      indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
+  for (int64_t step = 0; step < num_steps; ++step) {
+    const int64_t step_begin = step * step_size;
+    const int64_t step_end = std::min(n, step_begin + step_size);
+    const double step_scenes = static_cast<double>(step_end - step_begin);
+    s.optimizer->zero_grad();
+    // This rank's share of the step's loss terms (loss, cls, reg, yaw, kl), weighted by scenes.
+    auto local_terms = torch::zeros({5}, torch::TensorOptions().dtype(torch::kFloat32));
+    for (int64_t m = 0; m < accumulate; ++m) {
+      const int64_t slot = s.rank * accumulate + m;
+      const int64_t begin = step_begin + slot * bs;
+      const int64_t end = std::min(step_end, begin + bs);
+      if (begin >= end) continue;  // a short last step leaves some slots empty
+      std::vector<int64_t> indices;
+      for (int64_t i = begin; i < end; ++i) {
+        indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
+      }
+      JP_ASSIGN_OR_RETURN(auto batch, s.train->collate_with_targets(indices));
+      if (s.device != torch::Device(torch::kCPU)) {
+        batch.inputs = batch.inputs.to(s.device);
+        batch.targets = batch.targets.to(s.device);
+      }
+      torch::manual_seed(batch_torch_seed(config_.run.seed, epoch, step, slot));
+      models::ForwardOptions forward;
+      forward.targets = &batch.targets;  // the CVAE's posterior; the others ignore it
+      const auto output = s.model->forward(batch.inputs, forward);
+      const auto terms = losses::training_loss(output, batch.targets, config_.loss_settings());
+      const double weight = static_cast<double>(end - begin) / step_scenes;
+      (terms.loss * weight).backward();
+      local_terms += torch::stack({terms.loss.detach(), terms.cls_loss.detach(),
+                                   terms.reg_loss.detach(), terms.yaw_loss.detach(),
+                                   terms.kl_loss.detach()})
+                         .to(torch::kCPU, torch::kFloat32) *
+                     weight;
     }
-    JP_ASSIGN_OR_RETURN(auto batch, s.train->collate_with_targets(indices));
-    if (s.device != torch::Device(torch::kCPU)) {
-      batch.inputs = batch.inputs.to(s.device);
-      batch.targets = batch.targets.to(s.device);
-    }
-    models::ForwardOptions forward;
-    forward.targets = &batch.targets;  // the CVAE's posterior; the others ignore it
-    const auto output = s.model->forward(batch.inputs, forward);
-    const auto terms = losses::training_loss(output, batch.targets, config_.loss_settings());
-    const double loss = terms.loss.item<double>();
+    auto step_terms = local_terms.to(s.device);
+    JP_RETURN_IF_ERROR(reduce_gradients(&step_terms));
+    const auto host_terms = step_terms.to(torch::kCPU);
+    const float* terms = host_terms.data_ptr<float>();
+    const double loss = terms[0];
     if (!std::isfinite(loss)) {
       return Error("non-finite loss (" + std::to_string(loss) + ") at epoch " +
-                   std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1) +
+                   std::to_string(epoch + 1) + ", step " + std::to_string(step + 1) +
                    "; stopped, the last good checkpoint is " +
                    (run_dir_ / kLastCheckpointName).string());
     }
-    s.optimizer->zero_grad();
-    terms.loss.backward();
     if (config_.optim.grad_clip_norm > 0) {
       torch::nn::utils::clip_grad_norm_(s.model->parameters(), config_.optim.grad_clip_norm);
     }
     s.optimizer->step();
-    sums[0] += loss;
-    sums[1] += terms.cls_loss.item<double>();
-    sums[2] += terms.reg_loss.item<double>();
-    sums[3] += terms.yaw_loss.item<double>();
-    sums[4] += terms.kl_loss.item<double>();
-    record.train_scenes += static_cast<int64_t>(indices.size());
-    char suffix[64];
-    std::snprintf(suffix, sizeof(suffix), "loss %.4f", sums[0] / static_cast<double>(b + 1));
-    progress.advance(1, suffix);
+    for (int i = 0; i < 5; ++i) sums[i] += terms[i];
+    record.train_scenes += step_end - step_begin;
+    if (progress) {
+      char suffix[64];
+      std::snprintf(suffix, sizeof(suffix), "loss %.4f", sums[0] / static_cast<double>(step + 1));
+      progress->advance(1, suffix);
+    }
   }
-  progress.finish();
-  const double nb = static_cast<double>(num_batches);
+  if (progress) progress->finish();
+  const double nb = static_cast<double>(num_steps);
   record.train_loss = sums[0] / nb;
   record.train_cls = sums[1] / nb;
   record.train_reg = sums[2] / nb;
@@ -357,11 +457,12 @@ Status Trainer::validate(EpochRecord* record) {
   torch::NoGradGuard no_grad;
   const int64_t bs = config_.run.val_batch_size;
   const int64_t n = static_cast<int64_t>(s.val_indices.size());
-  double sums[5] = {0, 0, 0, 0, 0};
-  int64_t scenes = 0;
+  const int64_t num_batches = (n + bs - 1) / bs;
+  // Scene-weighted sums: 5 loss terms, the scene count, the 8 metrics and their scene count.
+  std::vector<double> sums(15, 0.0);
   const auto settings = config_.loss_settings();
-  SimplEvalMetrics metrics;
-  for (int64_t begin = 0; begin < n; begin += bs) {
+  for (int64_t batch_idx = s.rank; batch_idx < num_batches; batch_idx += s.world_size) {
+    const int64_t begin = batch_idx * bs;
     std::vector<int64_t> indices(s.val_indices.begin() + begin,
                                  s.val_indices.begin() + std::min(n, begin + bs));
     JP_ASSIGN_OR_RETURN(auto batch, s.val->collate_with_targets(indices));
@@ -369,6 +470,8 @@ Status Trainer::validate(EpochRecord* record) {
       batch.inputs = batch.inputs.to(s.device);
       batch.targets = batch.targets.to(s.device);
     }
+    // The CVAE's prior samples depend on the batch only, not on the rank that draws them.
+    torch::manual_seed(batch_torch_seed(config_.run.seed, record->epoch, batch_idx, -1));
     // Loss as in training (the CVAE's on its posterior); metrics on the predicted worlds (the
     // CVAE's K prior samples), ranked like the worlds the model predicts.
     models::ForwardOptions with_targets;
@@ -382,17 +485,34 @@ Status Trainer::validate(EpochRecord* record) {
     sums[2] += terms.reg_loss.item<double>() * w;
     sums[3] += terms.yaw_loss.item<double>() * w;
     sums[4] += terms.kl_loss.item<double>() * w;
-    scenes += static_cast<int64_t>(indices.size());
-    metrics.merge(evaluate_simpl(
+    sums[5] += w;
+    const auto m = evaluate_simpl(
         config_.joint() ? models::with_scene_probs_per_actor(predicted) : predicted,
-        batch.targets));
+        batch.targets);
+    const double mw = static_cast<double>(m.num_scenes);
+    const double values[8] = {m.minade_1, m.minfde_1, m.mr_1, m.brier_fde_1,
+                              m.minade_k, m.minfde_k, m.mr_k, m.brier_fde_k};
+    for (int i = 0; i < 8; ++i) sums[static_cast<size_t>(6 + i)] += values[i] * mw;
+    sums[14] += mw;
   }
+  if (s.comm) {
+    JP_ASSIGN_OR_RETURN(sums, s.comm->all_reduce_sum(sums, "validation reduce"));
+  }
+  const double scenes = sums[5];
   record->validated = true;
-  record->val_loss = sums[0] / static_cast<double>(scenes);
-  record->val_cls = sums[1] / static_cast<double>(scenes);
-  record->val_reg = sums[2] / static_cast<double>(scenes);
-  record->val_yaw = sums[3] / static_cast<double>(scenes);
-  record->val_kl = sums[4] / static_cast<double>(scenes);
+  record->val_loss = sums[0] / scenes;
+  record->val_cls = sums[1] / scenes;
+  record->val_reg = sums[2] / scenes;
+  record->val_yaw = sums[3] / scenes;
+  record->val_kl = sums[4] / scenes;
+  SimplEvalMetrics metrics;
+  metrics.num_scenes = static_cast<int64_t>(std::llround(sums[14]));
+  if (metrics.num_scenes > 0) {
+    double* fields[8] = {&metrics.minade_1, &metrics.minfde_1, &metrics.mr_1,
+                         &metrics.brier_fde_1, &metrics.minade_k, &metrics.minfde_k,
+                         &metrics.mr_k, &metrics.brier_fde_k};
+    for (int i = 0; i < 8; ++i) *fields[i] = sums[static_cast<size_t>(6 + i)] / sums[14];
+  }
   record->val = metrics;
   return {};
 }
@@ -465,9 +585,15 @@ Expected<TrainSummary> Trainer::run(int64_t stop_epoch) {
     summary_.epochs_done = epoch + 1;
     // Metrics first, then the checkpoint: a crash in between leaves one extra metrics row,
     // which a resume drops (it keeps the rows before the checkpoint's epoch).
-    JP_RETURN_IF_ERROR(write_metrics());
-    if (record.best) JP_RETURN_IF_ERROR(save(run_dir_ / kBestCheckpointName, epoch + 1));
-    JP_RETURN_IF_ERROR(save(run_dir_ / kLastCheckpointName, epoch + 1));
+    // Rank 0 writes; the others wait for it, so a failed write stops every rank.
+    Status saved;
+    if (is_rank0()) {
+      saved = write_metrics();
+      if (saved && record.best) saved = save(run_dir_ / kBestCheckpointName, epoch + 1);
+      if (saved) saved = save(run_dir_ / kLastCheckpointName, epoch + 1);
+    }
+    JP_RETURN_IF_ERROR(s.comm ? s.comm->agree(saved, "checkpoint") : saved);
+    if (!is_rank0()) continue;  // rank 0 logs
     if (record.validated) {
       log::info("epoch {}: lr {:.2e} train loss {:.4f} | val loss {:.4f} minFDE6 {:.3f} "
                 "brier-minFDE6 {:.3f} MR6 {:.3f}{}",

@@ -4,10 +4,19 @@
 // SIMPL's evaluator, metrics per epoch (metrics.csv, metrics.jsonl), atomic checkpoints every
 // epoch (last.ckpt) and on the best validation brier-minFDE (best.ckpt), and exact resume.
 //
-// Determinism: everything random is a function of (seed, epoch): the batch order, the flip coins
-// (data::flip_decision) and the dropout masks (torch's generator is re-seeded per epoch). A run
-// resumed from last.ckpt therefore continues exactly as the uninterrupted run would have (on the
-// CPU, for a fixed thread count).
+// Determinism: everything random is a function of (seed, epoch, position): the batch order, the
+// flip coins (data::flip_decision) and the dropout masks (torch's generator is re-seeded for
+// every batch from (seed, epoch, step, slot)). A run resumed from last.ckpt therefore continues
+// exactly as the uninterrupted run would have (on the CPU, for a fixed thread count).
+//
+// Steps and data parallelism: an optimizer step takes the next batch_size x accumulate x ranks
+// scenes of the epoch's order and cuts them into slots of batch_size scenes; rank r computes the
+// slots r*accumulate .. (r+1)*accumulate-1, each slot's loss weighted by its share of the step's
+// scenes, and the gradients are summed over the ranks (Communicator, bucketed all-reduce). The
+// step is therefore the same, to float rounding, whether one process accumulates all slots or
+// several ranks share them (tests/cli/distributed_test.cpp). Validation batches are dealt out
+// round-robin and their sums reduced, so every rank sees the metrics of the whole split. Only
+// rank 0 writes the run folder (config, metrics, checkpoints).
 #pragma once
 
 #include <cstdint>
@@ -20,6 +29,7 @@
 #include "jp/core/status.h"
 #include "jp/data/scene_dataset.h"
 #include "jp/models/motion_model.h"
+#include "jp/train/communicator.h"
 #include "jp/train/simpl_evaluator.h"
 #include "jp/train/train_config.h"
 
@@ -65,8 +75,11 @@ class Trainer {
 
   // A new run in `run_dir` (which must not hold one), or with `resume` the continuation of the
   // run there (its last.ckpt; `config` then comes from the checkpoint plus overrides, see the CLI).
+  // With `comm`, this process is one rank of a data-parallel run: every rank calls create with
+  // the same configuration and data (checked), and a failure on one rank stops all of them.
   static Expected<std::unique_ptr<Trainer>> create(TrainConfig config, Data data,
-                                                   std::filesystem::path run_dir, bool resume);
+                                                   std::filesystem::path run_dir, bool resume,
+                                                   std::shared_ptr<Communicator> comm = nullptr);
   ~Trainer();
 
   // Trains epochs until `stop_epoch` (exclusive; -1: config.run.epochs). Errors: a non-finite
@@ -78,6 +91,12 @@ class Trainer {
 
  private:
   Trainer() = default;
+  static Expected<std::unique_ptr<Trainer>> create_local(TrainConfig config, Data data,
+                                                         std::filesystem::path run_dir,
+                                                         bool resume,
+                                                         std::shared_ptr<Communicator> comm);
+  bool is_rank0() const;
+  Status reduce_gradients(torch::Tensor* loss_terms);
   Expected<EpochRecord> train_epoch(int64_t epoch);
   Status validate(EpochRecord* record);
   Status save(const std::filesystem::path& path, int64_t epochs_done);

@@ -4,6 +4,12 @@
 // `train/` (and `val/`) splits, which is preprocessed once into RUN_DIR/cache/<split>.
 // With --resume the configuration is the one stored in RUN_DIR/last.ckpt, plus --set overrides
 // (e.g. run.epochs to train further).
+//
+// Under torchrun's variables (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT, LOCAL_RANK; set by
+// `jointpred launch` or torchrun) the process is one rank of a data-parallel run
+// (train/communicator.h): rank 0 prepares the caches and writes the run folder, every rank
+// trains its share of each step, and only rank 0 prints.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -15,6 +21,7 @@
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
 #include "jp/train/checkpoint.h"
+#include "jp/train/communicator.h"
 #include "jp/train/trainer.h"
 
 namespace jp::cli {
@@ -31,14 +38,9 @@ struct TrainOptions {
   bool resume = false;
   std::string device;                // overrides run.device
   int threads = -1;                  // overrides run.threads
+  std::string dist_backend = "auto";  // auto | gloo | nccl
+  double dist_timeout_s = 1800;      // rendezvous and collective timeout
 };
-
-fs::path resolve_split(const fs::path& data, const std::string& split, const fs::path& run_dir,
-                       int threads) {
-  auto cache = data::prepare_split_cache(data, split, run_dir / "cache", threads);
-  if (!cache) throw CommandError(cache.error());
-  return *cache;
-}
 
 int run_train(const TrainOptions& options) {
   const fs::path run_dir = options.out;
@@ -62,26 +64,67 @@ int run_train(const TrainOptions& options) {
   }
   if (!config) throw CommandError(config.error());
 
+  // One rank of a data-parallel run when the torchrun variables are there.
+  auto env = train::dist_env_from_environment();
+  if (!env) throw CommandError(env.error());
+  std::shared_ptr<train::Communicator> comm;
+  if (env->has_value()) {
+    if (!(options.dist_timeout_s > 0)) throw CommandError("--dist-timeout must be > 0 seconds");
+    if ((*env)->rank > 0) log::set_level(log::Level::kWarn);  // rank 0 speaks for the run
+    train::Communicator::Options comm_options;
+    comm_options.backend = options.dist_backend;
+    comm_options.timeout = std::chrono::milliseconds(
+        static_cast<int64_t>(options.dist_timeout_s * 1000.0));
+    torch::Device device(torch::kCPU);
+    if (config->run.device != "cpu") {
+      device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>((*env)->local_rank));
+    }
+    auto connected = train::Communicator::connect(**env, comm_options, device);
+    if (!connected) throw CommandError(connected.error());
+    comm = std::move(*connected);
+  }
+  const bool rank0 = !comm || comm->rank() == 0;
+
   const fs::path data_dir = options.data;
-  if (!fs::exists(data_dir)) throw CommandError(options.data + ": no such data folder");
   train::Trainer::Data data;
-  if (data::is_scene_cache(data_dir)) {
-    data.train_cache = data_dir;
-  } else {
+  auto find_data = [&]() -> Status {
+    if (!fs::exists(data_dir)) return Error(options.data + ": no such data folder");
+    if (data::is_scene_cache(data_dir)) {
+      data.train_cache = data_dir;
+      return {};
+    }
     std::error_code ec;
     fs::create_directories(run_dir, ec);
-    data.train_cache = resolve_split(data_dir, "train", run_dir, config->run.threads);
-    data.val_cache = resolve_split(data_dir, "val", run_dir, config->run.threads);
-    if (data.train_cache.empty()) {
-      throw CommandError(options.data + ": neither a scene cache nor a folder with a train/ split");
+    for (const char* split : {"train", "val"}) {
+      auto cache = data::prepare_split_cache(data_dir, split, run_dir / "cache", config->run.threads);
+      if (!cache) return Error(cache.error());
+      (std::string(split) == "train" ? data.train_cache : data.val_cache) = *cache;
     }
+    if (data.train_cache.empty()) {
+      return Error(options.data + ": neither a scene cache nor a folder with a train/ split");
+    }
+    return {};
+  };
+  if (comm) {
+    // Rank 0 builds the caches of an AV2 tree; the others then open them.
+    Status found = rank0 ? find_data() : Status();
+    if (auto agreed = comm->agree(found, "data preparation"); !agreed) {
+      throw CommandError(agreed.message());
+    }
+    if (!rank0) found = find_data();
+    if (!found) throw CommandError(found.message());
+  } else if (Status found = find_data(); !found) {
+    throw CommandError(found.message());
   }
-  if (data.val_cache.empty()) log::warn("train: no validation split; best.ckpt is not written");
+  if (data.val_cache.empty() && rank0) {
+    log::warn("train: no validation split; best.ckpt is not written");
+  }
 
-  auto trainer = train::Trainer::create(*config, data, run_dir, options.resume);
+  auto trainer = train::Trainer::create(*config, data, run_dir, options.resume, comm);
   if (!trainer) throw CommandError(trainer.error());
   auto summary = (*trainer)->run();
   if (!summary) throw CommandError(summary.error());
+  if (!rank0) return 0;
   const auto& last = summary->history.back();
   std::printf("trained %ld epochs into %s: last train loss %.4f", static_cast<long>(summary->epochs_done),
               run_dir.c_str(), last.train_loss);
@@ -109,6 +152,11 @@ Command add_train_command(CLI::App& root) {
   app->add_option("--device", options->device, "cpu, cuda or cuda:N (run.device)");
   app->add_option("--threads", options->threads, "torch + OpenBLAS threads (run.threads)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--dist-backend", options->dist_backend,
+                  "data-parallel backend under torchrun variables: auto, gloo or nccl")
+      ->check(CLI::IsMember({"auto", "gloo", "nccl"}));
+  app->add_option("--dist-timeout", options->dist_timeout_s,
+                  "seconds a rank waits for the others (rendezvous, collectives)");
   return {app, [options] { return run_train(*options); }};
 }
 
