@@ -254,6 +254,9 @@ TEST_F(DataParallel, BadEnvironmentAndFlagsGetOneLineErrors) {
   auto no_command = run("launch --nproc 2 --");
   EXPECT_NE(no_command.exit_code, 0);
   EXPECT_EQ(jp::testing::count_lines(no_command.err), 1) << no_command.err;
+  auto loopback = run("launch --nproc 2 --nnodes 2 --master-port 1234 -- train");
+  EXPECT_EQ(loopback.exit_code, 1);
+  EXPECT_NE(loopback.err.find("--master-addr"), std::string::npos) << loopback.err;
   auto bad_node = run("launch --nproc 2 --nnodes 2 --node-rank 2 --master-port 1234 -- train");
   EXPECT_EQ(bad_node.exit_code, 1);
   EXPECT_NE(bad_node.err.find("--node-rank"), std::string::npos) << bad_node.err;

@@ -1,9 +1,10 @@
 // Every paper model learns a handful of synthetic scenes through the real trainer, in a budget
 // that fits CI. SIMPL's marginal loss over-fits them (the regression falls by a large factor and
 // the focal minFDE ends well below constant velocity). The scene-level models and the CVAE must
-// fit every actor of a scene with one mode, which first stalls at the "stay where you are"
-// predictor of these mostly parked scenes and then needs a small step (docs/models.md); in this
-// budget they must show a clear fall of the regression, not yet a large one.
+// fit every actor of a scene with one mode. With plain Adam a step large enough to get far in
+// this budget makes them collapse back onto the "stay where you are" predictor of these mostly
+// parked scenes; with the gradient norm clipped to 1 they learn steadily (docs/models.md), and
+// their regression falls by 3-5x.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -112,10 +113,10 @@ INSTANTIATE_TEST_SUITE_P(
     PaperModels, Overfit,
     ::testing::Values(
         Case{"marginal", {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2", "optim.decay_epoch=50"}, 5.0, 0.7},
-        Case{"joint_loss", {"loss.kind=scene", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
-        Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
-        Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=80", "optim.lr=1e-3", "optim.decay_epoch=75"}, 1.12, 0},
-        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=120", "optim.lr=1e-3", "optim.decay_epoch=115"}, 1.12, 0}),
+        Case{"joint_loss", {"loss.kind=scene", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
+        Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
+        Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
+        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

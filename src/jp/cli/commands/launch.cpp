@@ -91,6 +91,11 @@ int run_launch(const LaunchOptions& options, const std::string& log_level) {
   if (options.nnodes > 1 && options.master_port == 0) {
     throw CommandError("launch: --master-port is required with --nnodes > 1");
   }
+  if (options.nnodes > 1 && (options.master_addr == "localhost" ||
+                             options.master_addr.rfind("127.", 0) == 0)) {
+    throw CommandError("launch: --master-addr must be the address of rank 0's machine with "
+                       "--nnodes > 1, not " + options.master_addr);
+  }
   const int port = options.master_port > 0 ? options.master_port : free_port();
   const int world_size = options.nnodes * options.nproc;
 
