@@ -68,6 +68,12 @@ TEST(Experiment, TrainsEvaluatesTimesAndWritesBothTables) {
   const auto j2 = nlohmann::json::parse(read(dir / "out" / "results.json"));
   EXPECT_EQ(j2["runs"][0]["status"], "loaded");
   EXPECT_EQ(j2["table_one"][1]["minSFDE"], j["table_one"][0]["minSFDE"]);
+  // Another thread count is the same run (loaded, not retrained).
+  std::string two_threads = kTiny;
+  two_threads.replace(two_threads.find(" --threads 1"), 12, " --threads 2");
+  const auto threads = run(base + two_threads);
+  ASSERT_EQ(threads.exit_code, 0) << threads.err;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "out" / "results.json"))["runs"][0]["status"], "loaded");
   // Another configuration in the same folder is refused, not mixed in.
   const auto other = run(base + kTiny + " --set optim.lr=0.01");
   EXPECT_NE(other.exit_code, 0);

@@ -73,7 +73,12 @@ Expected<ModelRun> train_or_load(const std::string& name, const train::TrainConf
   bool resume = false;
   if (fs::exists(last, ec)) {
     JP_ASSIGN_OR_RETURN(auto checkpoint, train::load_checkpoint(last));
-    if (checkpoint.config_text != train::dump_train_config(config)) {
+    // The same run if everything but the thread count matches (parsed and dumped again, so keys
+    // added since the run was written take their defaults).
+    auto stored = train::load_train_config_text(checkpoint.config_text, last.string(), {});
+    if (!stored) return Error(stored.error());
+    stored->run.threads = config.run.threads;
+    if (train::dump_train_config(*stored) != train::dump_train_config(config)) {
       return Error(run_dir.string() + ": holds a run of another configuration than " + name +
                    " now asks for; remove it or use another --out");
     }
