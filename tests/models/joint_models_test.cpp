@@ -266,6 +266,34 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
   EXPECT_LT(jp::testing::max_abs_diff(many.trajectories.select(1, 0), single.trajectories.select(1, 0)), 1e-5);
 }
 
+// CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
+// with a copy dimension, for the prior and the decoder, with several scenes and samples.
+TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
+  ModelSpec spec;
+  spec.kind = ModelKind::kCvae;
+  spec.simpl = small_options();
+  spec.latent_dim = 8;
+  spec.cvae_sft_layers = 2;  // the first layer updates the edges in place
+  torch::manual_seed(3);
+  auto model = make_model(spec);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
+  ForwardOptions opts;
+  opts.num_samples = 6;
+  model->set_fusion_path(FusionPath::kFactorized);
+  torch::manual_seed(4);
+  const auto factorised = model->forward(batch, opts);
+  model->set_fusion_path(FusionPath::kFused);
+  torch::manual_seed(4);
+  const auto fused = model->forward(batch, opts);
+  EXPECT_EQ(fused.trajectories.sizes(), factorised.trajectories.sizes());
+  EXPECT_LT(jp::testing::max_abs_diff(fused.trajectories, factorised.trajectories), 1e-4);
+  EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
+  // Different samples really are decoded differently on both paths.
+  EXPECT_GT(jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)), 1e-4);
+}
+
 TEST(ModelFactory, NamesRoundTripAndUnknownNamesFail) {
   for (const auto* name : {"mlp", "multi_mlp", "anchor"}) {
     EXPECT_EQ(to_string(*parse_decoder_kind(name)), std::string(name));

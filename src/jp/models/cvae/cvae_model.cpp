@@ -122,18 +122,41 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
     const int64_t nl = batch.num_lanes[b];
     auto lanes = enc.lanes.narrow(0, lane_offset, nl).unsqueeze(0).expand({copies, nl, -1});
     auto x = torch::cat({actor_tokens.narrow(1, actor_offset, na), lanes}, 1);  // [C, N, D]
-    auto edge = enc.edge[b];
-    for (int64_t idx = 0; idx < layers; ++idx) {
-      // Only the actor rows leave the stack: the last layer computes actor receivers, the one
-      // before it updates the edges of actor receivers only (exact).
+    // Only the actor rows leave the stack: the last layer computes actor receivers, the one
+    // before it updates the edges of actor receivers only (exact).
+    auto rows_for = [&](int64_t idx) {
       SftRows rows;
       if (idx == layers - 1) rows.receivers = na;
       if (idx == layers - 2) rows.edge_receivers = na;
-      auto layer_out = stack->layer(idx)->forward_batched(x, edge, rows);
-      x = layer_out.node;
-      edge = layer_out.edge;
+      return rows;
+    };
+    const auto shared_edge = enc.edge[b].select(0, 0);  // [N, N, D_e]
+    if (fusion_path_ == FusionPath::kFused && stack->layer(0)->fused_applicable(x, shared_edge)) {
+      // CPU inference: the copies go through the fused kernels one after another, each with the
+      // shared edge copied into one reused buffer that its layers update in place, so the
+      // working set stays [N, N, D_e] instead of [C, N, N, D_e] intermediates.
+      torch::NoGradGuard no_grad;
+      auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
+      std::vector<torch::Tensor> copies_out;
+      for (int64_t c = 0; c < copies; ++c) {
+        buffer.copy_(shared_edge);
+        auto xc = x.select(0, c).contiguous();
+        for (int64_t idx = 0; idx < layers; ++idx) {
+          xc = stack->layer(idx)->forward_fused_inplace(xc, buffer, rows_for(idx),
+                                                        options_.simpl().fusion_tile_rows());
+        }
+        copies_out.push_back(xc);  // [N_a, D]
+      }
+      out.push_back(torch::stack(copies_out));  // [C, N_a, D]
+    } else {
+      auto edge = enc.edge[b];
+      for (int64_t idx = 0; idx < layers; ++idx) {
+        auto layer_out = stack->layer(idx)->forward_batched(x, edge, rows_for(idx));
+        x = layer_out.node;
+        edge = layer_out.edge;
+      }
+      out.push_back(x);  // [C, N_a, D]
     }
-    out.push_back(x);  // [C, N_a, D]
     actor_offset += na;
     lane_offset += nl;
   }

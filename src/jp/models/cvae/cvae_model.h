@@ -70,7 +70,10 @@ class CvaeModelImpl : public MotionModelImpl {
 
   int64_t num_modes() const override { return options_.simpl().num_modes(); }
   bool generative() const override { return true; }
-  void set_fusion_path(FusionPath) override {}  // the CVAE's stacks always run factorised
+  // kFused (default): CPU inference runs each copy through the fused in-cache SFT kernels;
+  // otherwise (and whenever gradients or a GPU are involved) the factorised ATen maths with a
+  // copy dimension.
+  void set_fusion_path(FusionPath path) override { fusion_path_ = path; }
 
   // The prior of every actor row of `batch` (for tests and analysis).
   LatentGaussian prior(const data::SceneBatch& batch);
@@ -93,6 +96,7 @@ class CvaeModelImpl : public MotionModelImpl {
   MlpDecoder pred_net{nullptr};
 
  private:
+  FusionPath fusion_path_ = FusionPath::kFused;
   struct Encoded {
     torch::Tensor actors;             // [sum N_a, D]
     torch::Tensor lanes;              // [sum N_l, D]
