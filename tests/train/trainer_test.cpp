@@ -202,6 +202,9 @@ TEST(TrainConfig, FilesOverridesAndErrors) {
   auto invalid = load_train_config("", {"run.batch_size=0"});
   ASSERT_FALSE(invalid);
   EXPECT_NE(invalid.error().find("run.batch_size"), std::string::npos);
+  auto no_steps = load_train_config("", {"run.accumulate=0"});
+  ASSERT_FALSE(no_steps);
+  EXPECT_NE(no_steps.error().find("run.accumulate"), std::string::npos);
   {
     std::ofstream out(dir / "broken.yaml");
     out << "model: [unclosed\n";
