@@ -53,9 +53,10 @@ class DataParallel : public ::testing::Test {
   static std::string path(const std::string& name) { return (*dir_ / name).string(); }
 
   static std::vector<std::string> train_args(const std::string& out, int epochs,
-                                             std::vector<std::string> extra = {}) {
+                                             std::vector<std::string> extra = {},
+                                             const std::string& config = "simpl_small.yaml") {
     std::vector<std::string> args = {"train", "--config",
-                                     (jp::testing::source_dir() / "configs" / "simpl_small.yaml").string(),
+                                     (jp::testing::source_dir() / "configs" / config).string(),
                                      "--data", path("cache"), "--out", path(out)};
     args.insert(args.end(), kTiny.begin(), kTiny.end());
     args.insert(args.end(), {"--set", "run.epochs=" + std::to_string(epochs)});
@@ -134,6 +135,21 @@ TEST_F(DataParallel, TwoRanksTrainWhatOneProcessAccumulatingTheSameStepsTrains) 
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
   const double other = max_difference(load(path("two") + "/last.ckpt"), load(path("plain") + "/last.ckpt"));
   EXPECT_GT(other, 1e-4);
+}
+
+// The CVAE too (posterior noise, KL, its own validation on prior samples).
+TEST_F(DataParallel, TwoRanksTrainTheCvaeLikeOneProcessAccumulating) {
+  const std::vector<std::string> cvae = {"--set", "model.cvae_sft_layers=1", "--set",
+                                         "model.latent_dim=4"};
+  auto two = run("launch --nproc 2 --" + join(train_args("cvae_two", 2, cvae, "paper/cvae_small_beta.yaml")));
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  auto with_accumulation = cvae;
+  with_accumulation.insert(with_accumulation.end(), {"--set", "run.accumulate=2"});
+  auto one = run(join(train_args("cvae_one", 2, with_accumulation, "paper/cvae_small_beta.yaml")));
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  EXPECT_LT(max_difference(load(path("cvae_two") + "/last.ckpt"), load(path("cvae_one") + "/last.ckpt")),
+            1e-5);
+  expect_same_metrics(path("cvae_two"), path("cvae_one"));
 }
 
 TEST_F(DataParallel, ResumeContinuesADataParallelRunExactly) {

@@ -344,15 +344,33 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
 Status Trainer::reduce_gradients(torch::Tensor* loss_terms) {
   auto& s = *state_;
   if (!s.comm) return {};
-  // Every parameter takes part (one without a gradient adds zeros), in a fixed order; the step's
-  // loss terms ride along in the last bucket.
+  // Every parameter takes part in a fixed order (one without a gradient adds zeros). The step's
+  // loss terms and a has-gradient flag per parameter ride along in the last bucket; a parameter
+  // that got no gradient on any rank gets none after the sum either, so Adam skips it exactly as
+  // a single process would (DDP's unused parameters).
+  auto params = s.model->parameters();
+  auto used = torch::zeros({static_cast<int64_t>(params.size())},
+                           torch::TensorOptions().dtype(torch::kFloat32));
   std::vector<torch::Tensor> tensors;
-  for (auto& p : s.model->parameters()) {
-    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+  for (size_t i = 0; i < params.size(); ++i) {
+    auto& p = params[i];
+    if (p.grad().defined()) {
+      used[static_cast<int64_t>(i)] = 1.0f;
+    } else {
+      p.mutable_grad() = torch::zeros_like(p);
+    }
     tensors.push_back(p.grad());
   }
+  auto flags = used.to(loss_terms->device());
   tensors.push_back(*loss_terms);
-  return s.comm->all_reduce_sum(tensors, "gradient all-reduce");
+  tensors.push_back(flags);
+  JP_RETURN_IF_ERROR(s.comm->all_reduce_sum(tensors, "gradient all-reduce"));
+  const auto host_flags = flags.to(torch::kCPU);
+  const float* any_rank = host_flags.data_ptr<float>();
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (any_rank[i] == 0.0f) params[i].mutable_grad() = torch::Tensor();
+  }
+  return {};
 }
 
 Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
