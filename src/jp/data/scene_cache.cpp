@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/core/file_util.h"
+#include "jp/core/hash.h"
 #include "jp/scene/feature_layout.h"
 
 namespace jp::data {
@@ -49,15 +50,6 @@ struct RecordHeader {
 static_assert(sizeof(RecordHeader) == 64);
 
 size_t align_up(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
-
-uint64_t fnv1a(const uint8_t* data, size_t size) {
-  uint64_t h = 14695981039346656037ull;
-  for (size_t i = 0; i < size; ++i) {
-    h ^= data[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 std::string hex(uint64_t value) {
   char buffer[24];

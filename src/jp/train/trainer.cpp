@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/core/file_util.h"
+#include "jp/core/hash.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/core/check.h"
@@ -38,13 +39,6 @@ uint64_t batch_torch_seed(uint64_t seed, int64_t epoch, int64_t step, int64_t sl
   state = splitmix64(state) ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(step + 1));
   state = splitmix64(state) ^ (0xBF58476D1CE4E5B9ull * static_cast<uint64_t>(slot + 2));
   return splitmix64(state) >> 1;
-}
-
-// FNV-1a, for comparing configurations across ranks.
-uint64_t fnv1a(const std::string& text) {
-  uint64_t hash = 0xcbf29ce484222325ull;
-  for (const unsigned char c : text) hash = (hash ^ c) * 0x100000001b3ull;
-  return hash;
 }
 
 Expected<torch::Device> parse_device(const std::string& text) {
@@ -349,19 +343,18 @@ Status Trainer::reduce_gradients(torch::Tensor* loss_terms) {
   // that got no gradient on any rank gets none after the sum either, so Adam skips it exactly as
   // a single process would (DDP's unused parameters).
   auto params = s.model->parameters();
-  auto used = torch::zeros({static_cast<int64_t>(params.size())},
-                           torch::TensorOptions().dtype(torch::kFloat32));
+  std::vector<float> used(params.size(), 0.0f);
   std::vector<torch::Tensor> tensors;
   for (size_t i = 0; i < params.size(); ++i) {
     auto& p = params[i];
     if (p.grad().defined()) {
-      used[static_cast<int64_t>(i)] = 1.0f;
+      used[i] = 1.0f;
     } else {
       p.mutable_grad() = torch::zeros_like(p);
     }
     tensors.push_back(p.grad());
   }
-  auto flags = used.to(loss_terms->device());
+  auto flags = torch::tensor(used).to(loss_terms->device());
   tensors.push_back(*loss_terms);
   tensors.push_back(flags);
   JP_RETURN_IF_ERROR(s.comm->all_reduce_sum(tensors, "gradient all-reduce"));
