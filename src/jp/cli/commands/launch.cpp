@@ -186,7 +186,7 @@ int run_launch(const LaunchOptions& options, const std::string& log_level) {
       }
       continue;
     }
-    if (pid < 0 && errno != EINTR && errno != ECHILD) break;
+    if (pid < 0 && errno != EINTR) break;  // ECHILD: none left to wait for
     if (g_stop_signal != 0 && !signalled) {
       signalled = true;
       stop_all(g_stop_signal == SIGINT ? SIGINT : SIGTERM);
