@@ -18,12 +18,13 @@ namespace jp::models::kernels {
 
 namespace {
 
-// 16 floats; GCC lowers it to one zmm (AVX-512), two ymm (AVX2) or four xmm registers.
-typedef float Vec __attribute__((vector_size(64)));
-typedef float Vec8 __attribute__((vector_size(32)));
+// 8 floats: one ymm register (AVX2 and AVX-512 clones) or two xmm registers (baseline). Rows are
+// streamed from L1 pass by pass rather than held in register arrays: a 128-wide row alone would
+// take all sixteen ymm registers, and the spills made these kernels several times slower.
+typedef float Vec __attribute__((vector_size(32)));
 typedef float Vec4 __attribute__((vector_size(16)));
-constexpr int kLanes = 16;
-constexpr int kMaxVecs = 64;  // D <= 1024
+constexpr int kLanes = 8;
+constexpr int64_t kMaxDim = 1024;
 
 JP_INLINE Vec load(const float* p) {
   Vec v;
@@ -34,60 +35,140 @@ JP_INLINE void store(float* p, Vec v) { __builtin_memcpy(p, &v, sizeof v); }
 JP_INLINE Vec splat(float x) { return Vec{} + x; }
 JP_INLINE Vec relu(Vec v) { return v > 0.f ? v : Vec{}; }
 JP_INLINE float hsum(Vec v) {
-  const Vec8 a = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
-                 __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
-  const Vec4 b = __builtin_shufflevector(a, a, 0, 1, 2, 3) + __builtin_shufflevector(a, a, 4, 5, 6, 7);
+  const Vec4 b =
+      __builtin_shufflevector(v, v, 0, 1, 2, 3) + __builtin_shufflevector(v, v, 4, 5, 6, 7);
   return (b[0] + b[2]) + (b[1] + b[3]);
 }
 
-// LayerNorm statistics of nv vectors (two-pass, like the variance torch uses).
-JP_INLINE void moments(const Vec* x, int nv, float inv_dim, float eps, float* mean, float* rstd) {
+// LayerNorm statistics of the row x[0, nv * 8): two passes, like the variance torch uses.
+JP_INLINE void moments(const float* x, int nv, float inv_dim, float eps, float* mean,
+                       float* rstd) {
   Vec s0 = {}, s1 = {};
-  for (int k = 0; k + 1 < nv; k += 2) {
-    s0 += x[k];
-    s1 += x[k + 1];
+  int k = 0;
+  for (; k + 1 < nv; k += 2) {
+    s0 += load(x + k * kLanes);
+    s1 += load(x + (k + 1) * kLanes);
   }
-  if (nv & 1) s0 += x[nv - 1];
+  if (k < nv) s0 += load(x + k * kLanes);
   const float m = hsum(s0 + s1) * inv_dim;
   const Vec mv = splat(m);
   Vec q0 = {}, q1 = {};
-  for (int k = 0; k + 1 < nv; k += 2) {
-    const Vec c0 = x[k] - mv;
-    const Vec c1 = x[k + 1] - mv;
+  for (k = 0; k + 1 < nv; k += 2) {
+    const Vec c0 = load(x + k * kLanes) - mv;
+    const Vec c1 = load(x + (k + 1) * kLanes) - mv;
     q0 += c0 * c0;
     q1 += c1 * c1;
   }
-  if (nv & 1) {
-    const Vec c = x[nv - 1] - mv;
+  if (k < nv) {
+    const Vec c = load(x + k * kLanes) - mv;
     q0 += c * c;
   }
   *mean = m;
   *rstd = 1.f / std::sqrt(hsum(q0 + q1) * inv_dim + eps);
 }
 
-// V > 0: compile-time vector count (fully unrolled, registers); V == 0: runtime count.
+// out = act((x - mean) * rstd * gamma + beta); x may be out.
+template <bool Relu>
+JP_INLINE void normalize(const float* x, float mean, float rstd, const float* gamma,
+                         const float* beta, float* out, int nv) {
+  const Vec mv = splat(mean), rv = splat(rstd);
+  for (int k = 0; k < nv; ++k) {
+    Vec y = (load(x + k * kLanes) - mv) * (load(gamma + k * kLanes) * rv) +
+            load(beta + k * kLanes);
+    if (Relu) y = relu(y);
+    store(out + k * kLanes, y);
+  }
+}
+
+// Sum and centred sum of squares of two rows at once: the two rows' dependency chains interleave,
+// which hides the add latency that bounds a single row (same two-pass arithmetic as moments()).
+JP_INLINE void moments2(const float* a, const float* b, int nv, float inv_dim, float eps,
+                        float* mean_a, float* rstd_a, float* mean_b, float* rstd_b) {
+  Vec sa0 = {}, sa1 = {}, sb0 = {}, sb1 = {};
+  int k = 0;
+  for (; k + 1 < nv; k += 2) {
+    sa0 += load(a + k * kLanes);
+    sb0 += load(b + k * kLanes);
+    sa1 += load(a + (k + 1) * kLanes);
+    sb1 += load(b + (k + 1) * kLanes);
+  }
+  if (k < nv) {
+    sa0 += load(a + k * kLanes);
+    sb0 += load(b + k * kLanes);
+  }
+  const float ma = hsum(sa0 + sa1) * inv_dim;
+  const float mb = hsum(sb0 + sb1) * inv_dim;
+  const Vec mva = splat(ma), mvb = splat(mb);
+  Vec qa0 = {}, qa1 = {}, qb0 = {}, qb1 = {};
+  for (k = 0; k + 1 < nv; k += 2) {
+    const Vec ca0 = load(a + k * kLanes) - mva;
+    const Vec cb0 = load(b + k * kLanes) - mvb;
+    const Vec ca1 = load(a + (k + 1) * kLanes) - mva;
+    const Vec cb1 = load(b + (k + 1) * kLanes) - mvb;
+    qa0 += ca0 * ca0;
+    qb0 += cb0 * cb0;
+    qa1 += ca1 * ca1;
+    qb1 += cb1 * cb1;
+  }
+  if (k < nv) {
+    const Vec ca = load(a + k * kLanes) - mva;
+    const Vec cb = load(b + k * kLanes) - mvb;
+    qa0 += ca * ca;
+    qb0 += cb * cb;
+  }
+  *mean_a = ma;
+  *mean_b = mb;
+  *rstd_a = 1.f / std::sqrt(hsum(qa0 + qa1) * inv_dim + eps);
+  *rstd_b = 1.f / std::sqrt(hsum(qb0 + qb1) * inv_dim + eps);
+}
+
+// V > 0: compile-time vector count (the loops unroll fully); V == 0: runtime count.
 template <int V>
 JP_INLINE void memory_rows_impl(float* p, const float* recv, const float* send, const float* gamma,
                                 const float* beta, int64_t rows, int64_t senders, int64_t dim,
                                 float eps) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
-  Vec x[V > 0 ? V : kMaxVecs];
   for (int64_t r = 0; r < rows; ++r) {
-    Vec rv[V > 0 ? V : kMaxVecs];
-    for (int k = 0; k < nv; ++k) rv[k] = load(recv + r * dim + k * kLanes);
-    for (int64_t i = 0; i < senders; ++i) {
+    const float* rv = recv + r * dim;
+    int64_t i = 0;
+    for (; i + 1 < senders; i += 2) {
+      float* a = p + (r * senders + i) * dim;
+      float* b = a + dim;
+      const float* sa = send + i * dim;
+      const float* sb = sa + dim;
+      for (int k = 0; k < nv; ++k) {
+        const Vec rk = load(rv + k * kLanes);
+        store(a + k * kLanes, load(a + k * kLanes) + rk + load(sa + k * kLanes));
+        store(b + k * kLanes, load(b + k * kLanes) + rk + load(sb + k * kLanes));
+      }
+      float mean_a, rstd_a, mean_b, rstd_b;
+      moments2(a, b, nv, inv_dim, eps, &mean_a, &rstd_a, &mean_b, &rstd_b);
+      normalize<true>(a, mean_a, rstd_a, gamma, beta, a, nv);
+      normalize<true>(b, mean_b, rstd_b, gamma, beta, b, nv);
+    }
+    for (; i < senders; ++i) {
       float* row = p + (r * senders + i) * dim;
       const float* sv = send + i * dim;
-      for (int k = 0; k < nv; ++k) x[k] = load(row + k * kLanes) + rv[k] + load(sv + k * kLanes);
-      float mean, rstd;
-      moments(x, nv, inv_dim, eps, &mean, &rstd);
-      const Vec mv = splat(mean), sv_rstd = splat(rstd);
       for (int k = 0; k < nv; ++k) {
-        const Vec g = load(gamma + k * kLanes) * sv_rstd;
-        store(row + k * kLanes, relu((x[k] - mv) * g + load(beta + k * kLanes)));
+        store(row + k * kLanes,
+              load(row + k * kLanes) + load(rv + k * kLanes) + load(sv + k * kLanes));
       }
+      float mean, rstd;
+      moments(row, nv, inv_dim, eps, &mean, &rstd);
+      normalize<true>(row, mean, rstd, gamma, beta, row, nv);
     }
+  }
+}
+
+// x (= g + bias, with LN statistics mean, rstd) becomes e + relu(LN_g(x)), in place.
+JP_INLINE void edge_residual(const float* g_gamma, const float* g_beta, const float* e,
+                             float mean, float rstd, float* x, int nv) {
+  const Vec mv = splat(mean), rv = splat(rstd);
+  for (int k = 0; k < nv; ++k) {
+    const Vec y = (load(x + k * kLanes) - mv) * (load(g_gamma + k * kLanes) * rv) +
+                  load(g_beta + k * kLanes);
+    store(x + k * kLanes, load(e + k * kLanes) + relu(y));
   }
 }
 
@@ -97,25 +178,38 @@ JP_INLINE void edge_update_rows_impl(const float* g, const float* bias, const fl
                                      const float* e_beta, int64_t rows, int64_t dim, float eps) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
-  Vec x[V > 0 ? V : kMaxVecs];
-  for (int64_t r = 0; r < rows; ++r) {
+  alignas(64) float xa[kMaxDim];
+  alignas(64) float xb[kMaxDim];
+  int64_t r = 0;
+  for (; r + 1 < rows; r += 2) {
+    const float* ga = g + r * dim;
+    const float* gb = ga + dim;
+    float* ea = e + r * dim;
+    float* eb = ea + dim;
+    for (int k = 0; k < nv; ++k) {
+      const Vec bk = load(bias + k * kLanes);
+      store(xa + k * kLanes, load(ga + k * kLanes) + bk);
+      store(xb + k * kLanes, load(gb + k * kLanes) + bk);
+    }
+    float ma, ra, mb, rb;
+    moments2(xa, xb, nv, inv_dim, eps, &ma, &ra, &mb, &rb);
+    edge_residual(g_gamma, g_beta, ea, ma, ra, xa, nv);
+    edge_residual(g_gamma, g_beta, eb, mb, rb, xb, nv);
+    moments2(xa, xb, nv, inv_dim, eps, &ma, &ra, &mb, &rb);
+    normalize<false>(xa, ma, ra, e_gamma, e_beta, ea, nv);
+    normalize<false>(xb, mb, rb, e_gamma, e_beta, eb, nv);
+  }
+  for (; r < rows; ++r) {
     const float* gr = g + r * dim;
     float* er = e + r * dim;
-    for (int k = 0; k < nv; ++k) x[k] = load(gr + k * kLanes) + load(bias + k * kLanes);
+    for (int k = 0; k < nv; ++k) {
+      store(xa + k * kLanes, load(gr + k * kLanes) + load(bias + k * kLanes));
+    }
     float mean, rstd;
-    moments(x, nv, inv_dim, eps, &mean, &rstd);
-    Vec mv = splat(mean), rv = splat(rstd);
-    for (int k = 0; k < nv; ++k) {
-      const Vec y = (x[k] - mv) * (load(g_gamma + k * kLanes) * rv) + load(g_beta + k * kLanes);
-      x[k] = load(er + k * kLanes) + relu(y);
-    }
-    moments(x, nv, inv_dim, eps, &mean, &rstd);
-    mv = splat(mean);
-    rv = splat(rstd);
-    for (int k = 0; k < nv; ++k) {
-      store(er + k * kLanes,
-            (x[k] - mv) * (load(e_gamma + k * kLanes) * rv) + load(e_beta + k * kLanes));
-    }
+    moments(xa, nv, inv_dim, eps, &mean, &rstd);
+    edge_residual(g_gamma, g_beta, er, mean, rstd, xa, nv);
+    moments(xa, nv, inv_dim, eps, &mean, &rstd);
+    normalize<false>(xa, mean, rstd, e_gamma, e_beta, er, nv);
   }
 }
 
@@ -125,28 +219,22 @@ JP_INLINE void rpe_embed_rows_impl(const float* rpe, const float* weight_t, cons
                                    int64_t channels, int64_t dim, float eps) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
-  Vec x[V > 0 ? V : kMaxVecs];
   for (int64_t r = 0; r < rows; ++r) {
     const float* in = rpe + r * channels;
-    for (int k = 0; k < nv; ++k) x[k] = load(bias + k * kLanes);
-    for (int64_t c = 0; c < channels; ++c) {
-      const Vec v = splat(in[c]);
-      const float* w = weight_t + c * dim;
-      for (int k = 0; k < nv; ++k) x[k] += v * load(w + k * kLanes);
-    }
-    float mean, rstd;
-    moments(x, nv, inv_dim, eps, &mean, &rstd);
-    const Vec mv = splat(mean), rv = splat(rstd);
     float* out = e + r * dim;
     for (int k = 0; k < nv; ++k) {
-      store(out + k * kLanes,
-            relu((x[k] - mv) * (load(gamma + k * kLanes) * rv) + load(beta + k * kLanes)));
+      Vec x = load(bias + k * kLanes);
+      for (int64_t c = 0; c < channels; ++c) x += splat(in[c]) * load(weight_t + c * dim + k * kLanes);
+      store(out + k * kLanes, x);
     }
+    float mean, rstd;
+    moments(out, nv, inv_dim, eps, &mean, &rstd);
+    normalize<true>(out, mean, rstd, gamma, beta, out, nv);
   }
 }
 
 void check_dim(int64_t dim) {
-  JP_CHECK(dim > 0 && dim % kLanes == 0 && dim <= kLanes * kMaxVecs,
+  JP_CHECK(dim > 0 && dim % 16 == 0 && dim <= kMaxDim,
            "SFT kernels need D % 16 == 0 and D <= 1024, got ", dim);
 }
 
@@ -157,7 +245,7 @@ void memory_rows(float* p, const float* recv, const float* send, const float* ga
                  const float* beta, int64_t rows, int64_t senders, int64_t dim, float eps) {
   check_dim(dim);
   if (dim == 128) {
-    memory_rows_impl<8>(p, recv, send, gamma, beta, rows, senders, dim, eps);
+    memory_rows_impl<16>(p, recv, send, gamma, beta, rows, senders, dim, eps);
   } else {
     memory_rows_impl<0>(p, recv, send, gamma, beta, rows, senders, dim, eps);
   }
@@ -169,7 +257,7 @@ void edge_update_rows(const float* g, const float* bias, const float* g_gamma, c
                       int64_t dim, float eps) {
   check_dim(dim);
   if (dim == 128) {
-    edge_update_rows_impl<8>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
+    edge_update_rows_impl<16>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
   } else {
     edge_update_rows_impl<0>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
   }
@@ -181,7 +269,7 @@ void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, 
                     float eps) {
   check_dim(dim);
   if (dim == 128) {
-    rpe_embed_rows_impl<8>(rpe, weight_t, bias, gamma, beta, e, rows, channels, dim, eps);
+    rpe_embed_rows_impl<16>(rpe, weight_t, bias, gamma, beta, e, rows, channels, dim, eps);
   } else {
     rpe_embed_rows_impl<0>(rpe, weight_t, bias, gamma, beta, e, rows, channels, dim, eps);
   }
