@@ -1,5 +1,8 @@
 #include "jp/models/layers/point_aggregate_block.h"
 
+#include <ATen/ATen.h>
+#include <torch/nn/modules/linear.h>
+
 #include "jp/models/layers/mlp.h"
 
 namespace jp::models {
@@ -16,8 +19,15 @@ PointAggregateBlockImpl::PointAggregateBlockImpl(const PointAggregateBlockOption
 torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
   auto h = fc1_->forward(x);                                   // [N_l, P, H]
   auto pooled = std::get<0>(h.max(/*dim=*/1, /*keepdim=*/true));  // [N_l, 1, H]
-  auto z = torch::cat({h, pooled.expand_as(h)}, /*dim=*/-1);     // [N_l, P, 2H]
-  auto out = norm_(x + fc2_->forward(z));
+  // fc2's first Linear of cat([h, pooled]) = W_h h + (W_p pooled + b): the pooled half is the
+  // same for the P points of a lane, so it is computed once per lane (design.md §4; the
+  // [N_l, P, 2H] concatenation of the reference is never built).
+  const int64_t hidden = options_.hidden_size();
+  const auto& first = fc2_[0]->as<torch::nn::Linear>();
+  auto y = at::linear(h, first->weight.narrow(1, 0, hidden)) +
+           at::linear(pooled, first->weight.narrow(1, hidden, hidden), first->bias);
+  for (auto it = fc2_->begin() + 1; it != fc2_->end(); ++it) y = it->forward(y);
+  auto out = norm_(x + y);
   if (options_.aggregate_out()) return std::get<0>(out.max(/*dim=*/1));  // [N_l, H]
   return out;
 }

@@ -17,6 +17,7 @@ struct PointAggregateBlockOptions {
 };
 
 // h = fc1(x); z = [h ; max_p h]; out = norm(x + fc2(z)); optionally max over the points.
+// fc2's first Linear is applied split (points and pooled halves), which is the same maths.
 // fc1 = (Linear, LN, ReLU) x 2; fc2 = Linear(2H, H), LN, ReLU, Linear(H, H), LN, ReLU.
 // Registered fc1, fc2, norm (the reference's state_dict order).
 class PointAggregateBlockImpl : public torch::nn::Module {
