@@ -7,6 +7,8 @@
 //   reference's 1/1 median (ref_ms) and the speed-up ref_ms / ours.
 // BM_SimplForwardScene/<path>/<id>: the forward on the golden inputs of each shared scenario
 //   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = golden/timing.md column (c).
+// BM_SimplForwardVsReferencePath/...: the same grid and scenes, the reference path and the fused
+//   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
 // Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
 // folded K/V), reference (literal concat + MultiheadAttention, as the Python code).
 #include <benchmark/benchmark.h>
@@ -106,6 +108,42 @@ void run_forward(benchmark::State& state, const jp::data::SceneBatch& batch, Fus
   }
 }
 
+// The fused and the reference path alternately, one forward each per iteration, so that both see
+// the same machine state (the shared VMs drift by tens of percent within minutes). The reference
+// path is the reference's own ATen computation (concatenation, 384-wide projection, K/V
+// projections of every pair, MultiheadAttention) without the Python interpreter, so
+// path_ratio = reference path / fused is a lower bound of the speed-up over the Python code on
+// the machine at hand.
+void run_interleaved(benchmark::State& state, const jp::data::SceneBatch& batch,
+                     double reference_ms) {
+  c10::InferenceMode guard;
+  auto& m = model();
+  for (auto path : {FusionPath::kReference, FusionPath::kFused}) {
+    m->set_fusion_path(path);
+    m->forward(batch);
+  }
+  double fused_ms = 0, path_ms = 0;
+  for (auto _ : state) {
+    m->set_fusion_path(FusionPath::kReference);
+    auto start = Clock::now();
+    benchmark::DoNotOptimize(m->forward(batch).trajectories.data_ptr());
+    path_ms += ms_since(start);
+    m->set_fusion_path(FusionPath::kFused);
+    start = Clock::now();
+    benchmark::DoNotOptimize(m->forward(batch).trajectories.data_ptr());
+    fused_ms += ms_since(start);
+  }
+  m->set_fusion_path(FusionPath::kFused);
+  const double n = static_cast<double>(state.iterations());
+  state.counters["fused_ms"] = fused_ms / n;
+  state.counters["refpath_ms"] = path_ms / n;
+  state.counters["path_ratio"] = path_ms / fused_ms;
+  if (reference_ms > 0) {
+    state.counters["ref_ms"] = reference_ms;
+    state.counters["speedup"] = reference_ms / (fused_ms / n);
+  }
+}
+
 // simpl-reference.md §9 Table 1, column 1/1 (median ms; 2-vCPU Xeon SkylakeX, torch 1.13).
 const std::map<std::pair<int64_t, int64_t>, double> kReferenceGridMs = {
     {{16, 64}, 96},   {{16, 128}, 315}, {{16, 256}, 1557}, {{32, 64}, 128},  {{32, 128}, 424},
@@ -120,7 +158,27 @@ const std::map<std::string, double> kReferenceSceneMs = {
 
 const char* path_name(FusionPath path) { return jp::models::to_string(path); }
 
+jp::data::SceneBatch& grid_scene(int64_t na, int64_t nl) {
+  static std::map<std::pair<int64_t, int64_t>, jp::data::SceneBatch> cache;
+  auto it = cache.find({na, nl});
+  if (it == cache.end()) it = cache.emplace(std::make_pair(na, nl), random_scene(na, nl)).first;
+  return it->second;
+}
+
 void register_grid() {
+  for (int64_t na : {16, 32, 64}) {
+    for (int64_t nl : {64, 128, 256}) {
+      const std::string name =
+          "BM_SimplForwardVsReferencePath/" + std::to_string(na) + "/" + std::to_string(nl);
+      const double ref = kReferenceGridMs.at({na, nl});
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [na, nl, ref](benchmark::State& state) {
+                                     run_interleaved(state, grid_scene(na, nl), ref);
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
+  }
   for (auto path : {FusionPath::kFused, FusionPath::kFactorized, FusionPath::kReference}) {
     for (int64_t na : {16, 32, 64}) {
       for (int64_t nl : {64, 128, 256}) {
@@ -129,16 +187,7 @@ void register_grid() {
         const double ref = kReferenceGridMs.at({na, nl});
         benchmark::RegisterBenchmark(name.c_str(),
                                      [na, nl, path, ref](benchmark::State& state) {
-                                       static std::map<std::pair<int64_t, int64_t>,
-                                                       jp::data::SceneBatch>
-                                           cache;
-                                       auto it = cache.find({na, nl});
-                                       if (it == cache.end()) {
-                                         it = cache.emplace(std::make_pair(na, nl),
-                                                            random_scene(na, nl))
-                                                  .first;
-                                       }
-                                       run_forward(state, it->second, path, ref);
+                                       run_forward(state, grid_scene(na, nl), path, ref);
                                      })
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
@@ -172,6 +221,13 @@ void register_scenes() {
     const std::string id = file.stem().string().substr(0, 8);
     const auto ref = kReferenceSceneMs.find(id);
     const double ref_ms = ref == kReferenceSceneMs.end() ? 0.0 : ref->second;
+    const std::string vs_name = "BM_SimplForwardVsReferencePath/scene/" + id;
+    benchmark::RegisterBenchmark(vs_name.c_str(),
+                                 [batch, ref_ms](benchmark::State& state) {
+                                   run_interleaved(state, batch, ref_ms);
+                                 })
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
     for (auto path : {FusionPath::kFused, FusionPath::kReference}) {
       const std::string name = std::string("BM_SimplForwardScene/") + path_name(path) + "/" + id;
       benchmark::RegisterBenchmark(name.c_str(),
