@@ -112,11 +112,11 @@ TEST_P(Overfit, LearnsAHandfulOfScenes) {
 INSTANTIATE_TEST_SUITE_P(
     PaperModels, Overfit,
     ::testing::Values(
-        Case{"marginal", {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2", "optim.decay_epoch=50"}, 5.0, 0.7},
+        Case{"marginal", {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2", "optim.decay_epoch=40"}, 5.0, 0.7},
         Case{"joint_loss", {"loss.kind=scene", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
-        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0}),
+        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
