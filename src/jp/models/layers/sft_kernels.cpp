@@ -224,7 +224,9 @@ JP_INLINE void rpe_embed_rows_impl(const float* rpe, const float* weight_t, cons
     float* out = e + r * dim;
     for (int k = 0; k < nv; ++k) {
       Vec x = load(bias + k * kLanes);
-      for (int64_t c = 0; c < channels; ++c) x += splat(in[c]) * load(weight_t + c * dim + k * kLanes);
+      for (int64_t c = 0; c < channels; ++c) {
+        x += splat(in[c]) * load(weight_t + c * dim + k * kLanes);
+      }
       store(out + k * kLanes, x);
     }
     float mean, rstd;
