@@ -165,7 +165,43 @@ jp::data::SceneBatch& grid_scene(int64_t na, int64_t nl) {
   return it->second;
 }
 
+// ActorNet alone, the channels-last inference kernels and the ATen modules alternately (as in
+// run_interleaved): kernels_ms, aten_ms, ratio = aten / kernels, and the kernels' GFLOP/s.
+void run_actor_net(benchmark::State& state, int64_t na) {
+  c10::InferenceMode guard;
+  auto& net = model()->actor_net;
+  const auto actors = grid_scene(na, 64).actors;
+  for (bool kernels : {false, true}) {
+    net->set_inference_kernels(kernels);
+    net(actors);
+  }
+  double kernels_ms = 0, aten_ms = 0;
+  for (auto _ : state) {
+    net->set_inference_kernels(false);
+    auto start = Clock::now();
+    benchmark::DoNotOptimize(net(actors).data_ptr());
+    aten_ms += ms_since(start);
+    net->set_inference_kernels(true);
+    start = Clock::now();
+    benchmark::DoNotOptimize(net(actors).data_ptr());
+    kernels_ms += ms_since(start);
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["kernels_ms"] = kernels_ms / n;
+  state.counters["aten_ms"] = aten_ms / n;
+  state.counters["ratio"] = aten_ms / kernels_ms;
+  // 20.5 MFLOP per actor at the reference widths (history 48, FPN widths 32..256, hidden 128).
+  state.counters["kernels_gflops"] = 20.5e6 * static_cast<double>(na) / (kernels_ms / n) / 1e6;
+}
+
 void register_grid() {
+  for (int64_t na : {1, 16, 32, 64}) {
+    const std::string name = "BM_ActorNetKernelsVsAten/" + std::to_string(na);
+    benchmark::RegisterBenchmark(name.c_str(),
+                                 [na](benchmark::State& state) { run_actor_net(state, na); })
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+  }
   for (int64_t na : {16, 32, 64}) {
     for (int64_t nl : {64, 128, 256}) {
       const std::string name =

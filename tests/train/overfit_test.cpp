@@ -106,7 +106,9 @@ TEST_P(Overfit, LearnsAHandfulOfScenes) {
               "%.3f m\n", c.name, first.train_loss, last.train_loss, first.train_reg,
               last.train_reg, last.val.minfde_k, cv);
   EXPECT_LT(last.train_reg, first.train_reg / c.reg_factor) << c.name;
-  if (c.fde_ratio > 0) EXPECT_LT(last.val.minfde_k, c.fde_ratio * cv) << c.name;
+  if (c.fde_ratio > 0) {
+    EXPECT_LT(last.val.minfde_k, c.fde_ratio * cv) << c.name;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -5,6 +5,7 @@ jp_add_library(models
     threads.cpp
     layers/mlp.cpp
     layers/res1d.cpp
+    layers/conv1d_kernels.cpp
     layers/conv1d_block.cpp
     layers/point_aggregate_block.cpp
     layers/multihead_attention.cpp
@@ -24,4 +25,5 @@ jp_add_library(models
   TORCH)
 # The fused SFT kernels use 64-byte GCC vectors in always-inlined helpers inside target_clones
 # functions; GCC's note that such returns would change the ABI without AVX-512 does not apply.
-set_source_files_properties(layers/sft_kernels.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
+set_source_files_properties(layers/sft_kernels.cpp layers/conv1d_kernels.cpp
+                            PROPERTIES COMPILE_OPTIONS -Wno-psabi)

@@ -21,7 +21,8 @@ enum class FusionPath {
   kFactorized,
   // kFactorized, but for CPU inference (no grad, eval) the N x N chain runs in cache-sized tiles
   // of receiver rows with fused row kernels, updating the edge tensor in place. Falls back to
-  // kFactorized whenever gradients are needed, in train mode, or off the CPU. The default.
+  // kFactorized whenever gradients are needed, in train mode, or off the CPU. ActorNet, too,
+  // runs its CPU inference kernels (channels-last GEMM convolutions; ATen otherwise). The default.
   kFused,
 };
 

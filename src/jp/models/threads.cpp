@@ -1,5 +1,6 @@
 #include "jp/models/threads.h"
 
+#include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <c10/util/Exception.h>
 
@@ -10,6 +11,22 @@
 #include "jp/core/threads.h"
 
 namespace jp::models {
+
+namespace {
+
+// OpenBLAS 0.3.21 (Debian bookworm), measured on a Zen 1 EPYC: until the process has run one
+// sgemm whose (column-major) A block is large, e.g. 64 x 128 times 128 x 1024 in row-major
+// terms, many later GEMMs run at about half speed (768 x 192 x 128 at 11-18 instead of 20-38
+// GFLOP/s, 384 x 384 x 256 at 8-14 instead of 19-38), in every thread, for the rest of the
+// process. One such GEMM (16 MFLOP, well under a millisecond) at start-up removes the effect;
+// BENCHMARKS.md ("OpenBLAS start-up state") has the numbers.
+void prime_blas() {
+  auto a = at::zeros({64, 128});
+  auto b = at::zeros({128, 1024});
+  (void)at::mm(a, b);
+}
+
+}  // namespace
 
 void set_num_threads(int threads) {
   JP_CHECK(threads >= 1, "set_num_threads: threads must be >= 1, got ", threads);
@@ -24,6 +41,8 @@ void set_num_threads(int threads) {
   at::set_num_threads(threads);
   set_blas_num_threads(threads);
   warn_if_reference_blas();
+  static std::once_flag prime_once;
+  std::call_once(prime_once, prime_blas);
 }
 
 }  // namespace jp::models

@@ -87,6 +87,13 @@ CvaeModelImpl::CvaeModelImpl(const CvaeOptions& options) : options_(options) {
                                                         .pred_steps(s.pred_steps())
                                                         .bezier_order(s.bezier_order())
                                                         .step_dt_s(s.step_dt_s())));
+  set_fusion_path(s.fusion_path());
+}
+
+void CvaeModelImpl::set_fusion_path(FusionPath path) {
+  fusion_path_ = path;
+  actor_net->set_inference_kernels(path == FusionPath::kFused);
+  future_net->set_inference_kernels(path == FusionPath::kFused);
 }
 
 CvaeModelImpl::Encoded CvaeModelImpl::encode(const data::SceneBatch& batch) {

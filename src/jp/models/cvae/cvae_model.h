@@ -73,7 +73,7 @@ class CvaeModelImpl : public MotionModelImpl {
   // kFused (default): CPU inference runs each copy through the fused in-cache SFT kernels;
   // otherwise (and whenever gradients or a GPU are involved) the factorised ATen maths with a
   // copy dimension.
-  void set_fusion_path(FusionPath path) override { fusion_path_ = path; }
+  void set_fusion_path(FusionPath path) override;
 
   // The prior of every actor row of `batch` (for tests and analysis).
   LatentGaussian prior(const data::SceneBatch& batch);

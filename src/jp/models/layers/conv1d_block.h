@@ -29,11 +29,36 @@ class Conv1dBlockImpl : public torch::nn::Module {
   // x: [B, C_in, L] -> [B, C_out, L'] (L' = L for stride 1)
   torch::Tensor forward(const torch::Tensor& x);
 
+  // The CPU inference kernels (no autograd; see channels_last_applicable):
+  // x: [B, L, C_in] channels last, contiguous -> [B, L', C_out] channels last.
+  torch::Tensor forward_channels_last(const torch::Tensor& x);
+  bool channels_last_applicable() const;
+
  private:
   Conv1dBlockOptions options_;
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
 };
 TORCH_MODULE(Conv1dBlock);
+
+// Building blocks of the channels-last inference path of Conv1dBlock, Res1d and ActorNet (CPU,
+// float32, no autograd), with the reference modules' own parameters.
+namespace channels_last {
+
+// True when `conv` (kernel 1, or kernel 3 with padding 1; no bias, dilation 1, one group) and the
+// GroupNorm `norm` (one group, affine) after it can run on the kernels, with no gradient needed.
+bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm);
+
+// conv(x) for x: [B, L, C_in] contiguous -> [B, L', C_out]: one GEMM over im2col rows (kernel 3)
+// or over the strided rows of x (kernel 1).
+torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv);
+
+// act(norm(x) + residual) in place on x: [B, L, C] contiguous; residual undefined or x's shape.
+// With last_step_only the statistics still use all of x, but only the last step is computed and
+// returned as a new [B, C] tensor.
+torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,
+                         const torch::Tensor& residual, bool relu, bool last_step_only = false);
+
+}  // namespace channels_last
 
 }  // namespace jp::models

@@ -2,6 +2,8 @@
 
 #include <numeric>
 
+#include "jp/models/layers/conv1d_block.h"
+
 namespace jp::models {
 
 Res1dImpl::Res1dImpl(const Res1dOptions& options) : options_(options) {
@@ -36,6 +38,28 @@ torch::Tensor Res1dImpl::forward(const torch::Tensor& x) {
   out += downsample_ ? downsample_->forward(x) : x;
   if (options_.activation()) out.relu_();
   return out;
+}
+
+torch::Tensor Res1dImpl::forward_channels_last(const torch::Tensor& x, bool last_step_only) {
+  auto h = channels_last::group_norm(channels_last::conv1d(x, *conv1_), *bn1_, {}, /*relu=*/true);
+  h = channels_last::conv1d(h, *conv2_);
+  torch::Tensor shortcut = x;
+  if (downsample_) {
+    shortcut = channels_last::group_norm(
+        channels_last::conv1d(x, *(*downsample_)[0]->as<torch::nn::Conv1d>()),
+        *(*downsample_)[1]->as<torch::nn::GroupNorm>(), {}, /*relu=*/false);
+  }
+  return channels_last::group_norm(h, *bn2_, shortcut, options_.activation(), last_step_only);
+}
+
+bool Res1dImpl::channels_last_applicable() const {
+  if (!channels_last::applicable(*conv1_, *bn1_) || !channels_last::applicable(*conv2_, *bn2_)) {
+    return false;
+  }
+  if (!downsample_) return true;
+  const auto* conv = (*downsample_)[0]->as<torch::nn::Conv1d>();
+  const auto* norm = (*downsample_)[1]->as<torch::nn::GroupNorm>();
+  return conv != nullptr && norm != nullptr && channels_last::applicable(*conv, *norm);
 }
 
 }  // namespace jp::models

@@ -32,6 +32,12 @@ class Res1dImpl : public torch::nn::Module {
   // x: [B, C_in, L] -> [B, C_out, floor((L - 1) / stride) + 1]
   torch::Tensor forward(const torch::Tensor& x);
 
+  // The CPU inference kernels (no autograd; see channels_last_applicable):
+  // x: [B, L, C_in] channels last, contiguous -> [B, L', C_out] channels last, or with
+  // last_step_only the last step [B, C_out] (the statistics of bn2 still use every step).
+  torch::Tensor forward_channels_last(const torch::Tensor& x, bool last_step_only = false);
+  bool channels_last_applicable() const;
+
   const Res1dOptions& options() const { return options_; }
 
  private:

@@ -3,42 +3,14 @@
 #include <cmath>
 
 #include "jp/core/check.h"
-
-// Multi-versioned for the vector widths of current x86 CPUs (runtime dispatch by the loader);
-// the row helpers are always_inline so that each clone compiles them for its own ISA.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define JP_KERNEL_CLONES \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define JP_KERNEL_CLONES
-#endif
-#define JP_INLINE __attribute__((always_inline)) inline
+#include "jp/models/layers/vec8.h"
 
 namespace jp::models::kernels {
 
 namespace {
 
-// 8 floats: one ymm register (AVX2 and AVX-512 clones) or two xmm registers (baseline). Rows are
-// streamed from L1 pass by pass rather than held in register arrays: a 128-wide row alone would
-// take all sixteen ymm registers, and the spills made these kernels several times slower.
-typedef float Vec __attribute__((vector_size(32)));
-typedef float Vec4 __attribute__((vector_size(16)));
-constexpr int kLanes = 8;
+using namespace vec8;
 constexpr int64_t kMaxDim = 1024;
-
-JP_INLINE Vec load(const float* p) {
-  Vec v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
-}
-JP_INLINE void store(float* p, Vec v) { __builtin_memcpy(p, &v, sizeof v); }
-JP_INLINE Vec splat(float x) { return Vec{} + x; }
-JP_INLINE Vec relu(Vec v) { return v > 0.f ? v : Vec{}; }
-JP_INLINE float hsum(Vec v) {
-  const Vec4 b =
-      __builtin_shufflevector(v, v, 0, 1, 2, 3) + __builtin_shufflevector(v, v, 4, 5, 6, 7);
-  return (b[0] + b[2]) + (b[1] + b[3]);
-}
 
 // LayerNorm statistics of the row x[0, nv * 8): two passes, like the variance torch uses.
 JP_INLINE void moments(const float* x, int nv, float inv_dim, float eps, float* mean,

@@ -1,7 +1,10 @@
 #include "jp/models/simpl/actor_net.h"
 
 #include <ATen/ATen.h>
+#include <torch/autograd.h>
 #include <torch/nn/modules/container/sequential.h>
+
+#include "jp/models/layers/conv1d_kernels.h"
 
 #include "jp/core/check.h"
 
@@ -34,6 +37,7 @@ torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
   JP_CHECK(actors.dim() == 3 && actors.size(1) == options_.in_channels(),
            "ActorNet: actors must be [N_a, ", options_.in_channels(), ", L], got ",
            actors.sizes());
+  if (use_kernels_ && kernels_applicable(actors)) return forward_kernels(actors);
   std::vector<torch::Tensor> scales;
   auto out = actors;
   for (auto& group : blocks_) {
@@ -52,6 +56,44 @@ torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
   }
   out = output(out);
   return out.select(2, out.size(2) - 1);  // last time step, [N_a, hidden]
+}
+
+bool ActorNetImpl::kernels_applicable(const torch::Tensor& actors) const {
+  if (!actors.device().is_cpu() || actors.scalar_type() != torch::kFloat) return false;
+  if (torch::GradMode::is_enabled() && actors.requires_grad()) return false;
+  for (const auto& group : blocks_) {
+    for (const auto& block : group) {
+      if (!block->channels_last_applicable()) return false;
+    }
+  }
+  for (const auto& block : laterals_) {
+    if (!block->channels_last_applicable()) return false;
+  }
+  return output->channels_last_applicable();
+}
+
+// The same computation as forward() in [N_a, L, C] layout, where each convolution is one GEMM.
+torch::Tensor ActorNetImpl::forward_kernels(const torch::Tensor& actors) {
+  torch::NoGradGuard no_grad;
+  std::vector<torch::Tensor> scales;
+  auto out = actors.transpose(1, 2).contiguous();  // [N_a, L, C]
+  for (auto& group : blocks_) {
+    for (auto& block : group) out = block->forward_channels_last(out);
+    scales.push_back(out);
+  }
+  out = laterals_.back()->forward_channels_last(scales.back());
+  for (int64_t s = static_cast<int64_t>(scales.size()) - 2; s >= 0; --s) {
+    auto lateral = laterals_[static_cast<size_t>(s)]->forward_channels_last(
+        scales[static_cast<size_t>(s)]);
+    JP_CHECK(lateral.size(1) == 2 * out.size(1), "ActorNet: FPN length mismatch (",
+             lateral.size(1), " vs 2 x ", out.size(1),
+             "); the history length must be divisible by 2^(n_fpn_scale-1)");
+    // upsample(out) + lateral, as lateral += upsample(out) (the same sum).
+    kernels::add_upsampled2(out.data_ptr<float>(), lateral.data_ptr<float>(), out.size(0),
+                            out.size(1), out.size(2));
+    out = lateral;
+  }
+  return output->forward_channels_last(out, /*last_step_only=*/true);  // [N_a, hidden]
 }
 
 }  // namespace jp::models

@@ -25,8 +25,15 @@ class ActorNetImpl : public torch::nn::Module {
  public:
   explicit ActorNetImpl(const ActorNetOptions& options);
 
-  // actors [N_a, C, L] (L divisible by 2^(n_fpn_scale-1)) -> [N_a, hidden_size]
+  // actors [N_a, C, L] (L divisible by 2^(n_fpn_scale-1)) -> [N_a, hidden_size]. Runs the
+  // channels-last CPU inference kernels (one GEMM per convolution over im2col rows, fused
+  // GroupNorm rows; the same maths) when they are enabled and applicable: CPU float32 and no
+  // gradient needed. Otherwise the ATen modules, as the reference.
   torch::Tensor forward(const torch::Tensor& actors);
+
+  // On by default; SimplModel ties it to FusionPath::kFused.
+  void set_inference_kernels(bool enabled) { use_kernels_ = enabled; }
+  bool kernels_applicable(const torch::Tensor& actors) const;
 
   torch::nn::ModuleList groups{nullptr};   // groups.<s> = Sequential(Res1d, Res1d)
   torch::nn::ModuleList lateral{nullptr};  // lateral.<s> = Conv1dBlock(C_s -> hidden)
@@ -36,6 +43,9 @@ class ActorNetImpl : public torch::nn::Module {
   ActorNetOptions options_;
   std::vector<std::vector<Res1d>> blocks_;  // typed handles of groups
   std::vector<Conv1dBlock> laterals_;
+  bool use_kernels_ = true;
+
+  torch::Tensor forward_kernels(const torch::Tensor& actors);
 };
 TORCH_MODULE(ActorNet);
 

@@ -37,6 +37,12 @@ SimplModelImpl::SimplModelImpl(const SimplOptions& options,
                                                      .hidden_size(options.d_lane())));
   fusion_net = register_module("fusion_net", FusionNet(options));
   pred_net = register_module("pred_net", std::move(decoder));
+  set_fusion_path(options.fusion_path());
+}
+
+void SimplModelImpl::set_fusion_path(FusionPath path) {
+  fusion_net->set_path(path);
+  actor_net->set_inference_kernels(path == FusionPath::kFused);
 }
 
 void check_scene_batch(const data::SceneBatch& batch, const SimplOptions& options, const char* who) {

@@ -39,7 +39,7 @@ class SimplModelImpl : public MotionModelImpl {
   using MotionModelImpl::forward;
 
   int64_t num_modes() const override { return options_.num_modes(); }
-  void set_fusion_path(FusionPath path) override { fusion_net->set_path(path); }
+  void set_fusion_path(FusionPath path) override;
   FusionPath fusion_path() const { return fusion_net->path(); }
   const SimplOptions& options() const { return options_; }
 

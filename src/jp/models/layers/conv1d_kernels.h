@@ -1,0 +1,38 @@
+// Row kernels of ActorNet's CPU inference path (design.md §4): 1-D convolutions with kernel 3 and
+// padding 1 as one GEMM over channels-last im2col rows, GroupNorm with one group, and the FPN's
+// linear x2 upsampling. Tensors are channels last: x[b, t, c] at x + (b * length + t) * channels.
+// Compiled for AVX-512 / AVX2 / baseline with runtime dispatch (GCC target_clones).
+#pragma once
+
+#include <cstdint>
+
+namespace jp::models::kernels {
+
+// Output length of a kernel-3, padding-1 convolution with this stride.
+constexpr int64_t conv3_out_length(int64_t length, int64_t stride) {
+  return (length - 1) / stride + 1;
+}
+
+// im2col rows of a kernel-3, padding-1 convolution, columns in (channel, tap) order, so that the
+// GEMM's right operand is the Conv1d weight [O, C, 3] viewed as [O, 3C] and transposed:
+//   col[b, t, 3 c + k] = x[b, stride * t + k - 1, c], 0 outside [0, length),
+// for t < conv3_out_length(length, stride). col: [batch, L_out, 3 * channels].
+void conv3_im2col(const float* x, float* col, int64_t batch, int64_t length, int64_t channels,
+                  int64_t stride);
+
+// GroupNorm with one group (torch's biased variance over each sample's length x channels block),
+// the per-channel affine, an optional residual and an optional ReLU:
+//   y[b, t - from, c] = act((x[b, t, c] - mean_b) * rstd_b * gamma[c] + beta[c] + res[b, t, c])
+// for from <= t < length. The statistics use all time steps; only steps from `from` on are
+// written, so y is [batch, length - from, channels]. y may be x (from == 0); residual may be
+// null, else [batch, length, channels].
+void group_norm1(const float* x, float* y, const float* gamma, const float* beta,
+                 const float* residual, int64_t batch, int64_t length, int64_t channels,
+                 float eps, bool relu, int64_t from);
+
+// y += upsample(x), the linear interpolation of F.interpolate(mode='linear',
+// align_corners=False) from `length` to 2 * length steps (scale 0.5, as torch computes it).
+// x: [batch, length, channels], y: [batch, 2 * length, channels].
+void add_upsampled2(const float* x, float* y, int64_t batch, int64_t length, int64_t channels);
+
+}  // namespace jp::models::kernels
