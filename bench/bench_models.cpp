@@ -9,6 +9,8 @@
 //   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = golden/timing.md column (c).
 // BM_SimplForwardVsReferencePath/...: the same grid and scenes, the reference path and the fused
 //   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
+// BM_ActorNetKernelsVsAten/<N_a>: ActorNet alone, its channels-last CPU kernels and the ATen
+//   modules alternately in one loop; ratio = ATen / kernels.
 // Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
 // folded K/V), reference (literal concat + MultiheadAttention, as the Python code).
 #include <benchmark/benchmark.h>
