@@ -212,6 +212,97 @@ void check_dim(int64_t dim) {
            "SFT kernels need D % 16 == 0 and D <= 1024, got ", dim);
 }
 
+
+typedef int Ivec __attribute__((vector_size(32)));
+
+// exp(x) for x <= 0 on 8 lanes: x = n ln2 + r with |r| <= ln2 / 2, exp(r) by a degree-6
+// polynomial (relative error ~1e-7), 2^n from the exponent bits. Inputs below -87 give exp(-87).
+JP_INLINE Vec exp_nonpositive(Vec x) {
+  x = x < -87.f ? splat(-87.f) : x;
+  const Vec magic = splat(12582912.f);  // 1.5 * 2^23: adding it rounds to an integer
+  const Vec t = x * 1.44269504f + magic;
+  const Vec n = t - magic;
+  const Vec r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
+  Vec y = splat(1.9875691500e-4f);
+  y = y * r + 1.3981999507e-3f;
+  y = y * r + 8.3334519073e-3f;
+  y = y * r + 4.1665795894e-2f;
+  y = y * r + 1.6666665459e-1f;
+  y = y * r + 5.0000001201e-1f;
+  y = y * (r * r) + r + 1.f;
+  const Ivec bits = (__builtin_convertvector(n, Ivec) + 127) << 23;
+  Vec scale;
+  __builtin_memcpy(&scale, &bits, sizeof scale);
+  return y * scale;
+}
+
+JP_INLINE bool any_lane(Vec a, Vec b) {  // any a[k] > b[k]
+  const Ivec gt = a > b;
+  typedef long long L4 __attribute__((vector_size(32)));
+  L4 g;
+  __builtin_memcpy(&g, &gt, sizeof g);
+  return (g[0] | g[1] | g[2] | g[3]) != 0;
+}
+
+// The eight head scores qk[h, :] . x of one memory row, as one vector.
+template <int V>
+JP_INLINE Vec head_scores(const float* qk, const float* x, int nv, int64_t dim) {
+  Vec acc[kAttentionHeads] = {};
+  for (int k = 0; k < (V > 0 ? V : nv); ++k) {
+    const Vec xv = load(x + k * kLanes);
+    for (int h = 0; h < kAttentionHeads; ++h) acc[h] += load(qk + h * dim + k * kLanes) * xv;
+  }
+  Vec s;
+  for (int h = 0; h < kAttentionHeads; ++h) s[h] = hsum(acc[h]);
+  return s;
+}
+
+template <int V>
+JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, int64_t rows,
+                                   int64_t senders, int64_t dim) {
+  const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* pr = p + r * senders * dim;
+    const float* q = qk + r * kAttentionHeads * dim;
+    float* acc = agg + r * kAttentionHeads * dim;
+    // Sender 0 starts the running maximum m, the running sum l and the accumulators.
+    Vec m = head_scores<V>(q, pr, nv, dim);
+    Vec l = splat(1.f);
+    for (int h = 0; h < kAttentionHeads; ++h) {
+      for (int k = 0; k < nv; ++k) store(acc + h * dim + k * kLanes, load(pr + k * kLanes));
+    }
+    for (int64_t i = 1; i < senders; ++i) {
+      const float* x = pr + i * dim;
+      const Vec s = head_scores<V>(q, x, nv, dim);
+      if (any_lane(s, m)) {  // a new maximum: rescale what was accumulated
+        const Vec m_new = s > m ? s : m;
+        const Vec c = exp_nonpositive(m - m_new);
+        l *= c;
+        for (int h = 0; h < kAttentionHeads; ++h) {
+          const Vec ch = splat(c[h]);
+          float* a = acc + h * dim;
+          for (int k = 0; k < nv; ++k) store(a + k * kLanes, load(a + k * kLanes) * ch);
+        }
+        m = m_new;
+      }
+      const Vec w = exp_nonpositive(s - m);
+      l += w;
+      for (int h = 0; h < kAttentionHeads; ++h) {
+        const Vec wh = splat(w[h]);
+        float* a = acc + h * dim;
+        for (int k = 0; k < nv; ++k) {
+          store(a + k * kLanes, load(a + k * kLanes) + wh * load(x + k * kLanes));
+        }
+      }
+    }
+    for (int h = 0; h < kAttentionHeads; ++h) {
+      const Vec inv = splat(1.f / l[h]);
+      float* a = acc + h * dim;
+      for (int k = 0; k < nv; ++k) store(a + k * kLanes, load(a + k * kLanes) * inv);
+    }
+  }
+}
+
 }  // namespace
 
 JP_KERNEL_CLONES
@@ -234,6 +325,18 @@ void edge_update_rows(const float* g, const float* bias, const float* g_gamma, c
     edge_update_rows_impl<16>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
   } else {
     edge_update_rows_impl<0>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
+  }
+}
+
+JP_KERNEL_CLONES
+void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, int64_t senders,
+                    int64_t dim) {
+  check_dim(dim);
+  JP_CHECK(senders >= 1, "attention_rows: no senders");
+  if (dim == 128) {
+    attention_rows_impl<16>(p, qk, agg, rows, senders, dim);
+  } else {
+    attention_rows_impl<0>(p, qk, agg, rows, senders, dim);
   }
 }
 

@@ -22,6 +22,15 @@ void edge_update_rows(const float* g, const float* bias, const float* g_gamma,
                       const float* g_beta, float* e, const float* e_gamma, const float* e_beta,
                       int64_t rows, int64_t dim, float eps);
 
+// Folded attention of one tile (step 3): for r < rows and the kHeads heads,
+//   agg[r, h, :] = sum_i softmax_i(qk[r, h, :] . p[r, i, :]) p[r, i, :]
+// as one online-softmax pass over the senders while each memory row is in cache.
+// p: [rows, senders, D] (the memory after memory_rows), qk: [rows, kHeads, D] (W_k^T q / sqrt(hd)
+// per head; the key bias adds a constant per head and cancels), agg: [rows, kHeads, D].
+constexpr int64_t kAttentionHeads = 8;
+void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, int64_t senders,
+                    int64_t dim);
+
 // RPE embedding (proj_rpe_scene, §2.4): e[r, :] = relu(LN(W rpe[r, :] + bias)),
 // rpe: [rows, C], weight_t: W^T [C, D] (contiguous), e: [rows, D].
 void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, const float* gamma,

@@ -294,8 +294,9 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   auto opts = node.options();
   auto mem_buf = torch::empty({tile * n, dm}, opts);
   auto g_buf = edge_rows > 0 ? torch::empty({tile * n, de}, opts) : torch::Tensor();
-  auto score_buf = torch::empty({tile, heads, n}, opts);
-  auto prob_buf = torch::empty({tile, heads, n}, opts);
+  const bool bmm_attention = heads != kernels::kAttentionHeads;
+  auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
+  auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
   auto agg = torch::empty({recv_rows, heads, dm}, opts);
   const float eps = static_cast<float>(kNormEps);
 
@@ -311,13 +312,18 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
     at::mm_out(mem, e_tile, w_e_t);
     kernels::memory_rows(mem.data_ptr<float>(), fptr(recv) + j0 * dm, fptr(send),
                          fptr(memory_norm_->weight), fptr(memory_norm_->bias), rt, n, dm, eps);
-    auto mem3 = mem.view({rt, n, dm});
-    auto scores = score_buf.narrow(0, 0, rt);
-    auto probs = prob_buf.narrow(0, 0, rt);
-    at::bmm_out(scores, qk.narrow(0, j0, rt), mem3.transpose(1, 2));
-    at::_softmax_out(probs, scores, /*dim=*/-1, /*half_to_float=*/false);
     auto agg_rows = agg.narrow(0, j0, rt);
-    at::bmm_out(agg_rows, probs, mem3);
+    if (heads == kernels::kAttentionHeads) {
+      kernels::attention_rows(mem.data_ptr<float>(), fptr(qk) + j0 * heads * dm,
+                              agg_rows.data_ptr<float>(), rt, n, dm);
+    } else {
+      auto mem3 = mem.view({rt, n, dm});
+      auto scores = score_buf.narrow(0, 0, rt);
+      auto probs = prob_buf.narrow(0, 0, rt);
+      at::bmm_out(scores, qk.narrow(0, j0, rt), mem3.transpose(1, 2));
+      at::_softmax_out(probs, scores, /*dim=*/-1, /*half_to_float=*/false);
+      at::bmm_out(agg_rows, probs, mem3);
+    }
     const int64_t ge = std::clamp<int64_t>(edge_rows - j0, 0, rt);
     if (ge > 0) {
       auto g = g_buf.narrow(0, 0, ge * n);
