@@ -15,11 +15,11 @@ namespace jp::models {
 namespace {
 
 // OpenBLAS 0.3.21 (Debian bookworm), measured on a Zen 1 EPYC: until the process has run one
-// sgemm whose (column-major) A block is large, e.g. 64 x 128 times 128 x 1024 in row-major
-// terms, many later GEMMs run at about half speed (768 x 192 x 128 at 11-18 instead of 20-38
-// GFLOP/s, 384 x 384 x 256 at 8-14 instead of 19-38), in every thread, for the rest of the
-// process. One such GEMM (16 MFLOP, well under a millisecond) at start-up removes the effect;
-// BENCHMARKS.md ("OpenBLAS start-up state") has the numbers.
+// GEMM like 64 x 128 times 128 x 1024, GEMMs with K >= 192 (ActorNet's convolutions) run at a
+// third to a half of their speed, in every thread, for the rest of the process; the K = 128
+// GEMMs of the fused SFT are not affected. The cause is unknown. One such GEMM (16 MFLOP, well
+// under a millisecond) at start-up removes the effect; bench_blas and BENCHMARKS.md ("OpenBLAS
+// start-up state") have the numbers.
 void prime_blas() {
   auto a = at::zeros({64, 128});
   auto b = at::zeros({128, 1024});

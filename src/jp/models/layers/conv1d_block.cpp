@@ -64,9 +64,9 @@ bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImp
   const bool need_grad = torch::GradMode::is_enabled() &&
                          (conv.weight.requires_grad() ||
                           (no.affine() && norm.weight.requires_grad()));
-  return geometry && !need_grad && no.num_groups() == 1 && no.affine() &&
-         c10::holds_alternative<torch::enumtype::kZeros>(co.padding_mode()) && cpu_float(conv.weight) &&
-         cpu_float(norm.weight) && cpu_float(norm.bias);
+  const bool zero_padding = c10::holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
+  return geometry && zero_padding && !need_grad && no.num_groups() == 1 && no.affine() &&
+         cpu_float(conv.weight) && cpu_float(norm.weight) && cpu_float(norm.bias);
 }
 
 torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) {

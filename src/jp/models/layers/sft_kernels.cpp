@@ -244,6 +244,8 @@ JP_INLINE bool any_lane(Vec a, Vec b) {  // any a[k] > b[k]
   return (g[0] | g[1] | g[2] | g[3]) != 0;
 }
 
+static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are one vector");
+
 // The eight head scores qk[h, :] . x of one memory row, as one vector.
 template <int V>
 JP_INLINE Vec head_scores(const float* qk, const float* x, int nv, int64_t dim) {

@@ -4,9 +4,8 @@
 #include <torch/autograd.h>
 #include <torch/nn/modules/container/sequential.h>
 
-#include "jp/models/layers/conv1d_kernels.h"
-
 #include "jp/core/check.h"
+#include "jp/models/layers/conv1d_kernels.h"
 
 namespace jp::models {
 
