@@ -11,7 +11,6 @@
 //   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
 // BM_ActorNetKernelsVsAten/<N_a>: ActorNet alone, its channels-last CPU kernels and the ATen
 //   modules alternately in one loop; ratio = ATen / kernels.
-// BM_ActorNetKernelChunks/<N_a>: the kernels at several actor chunk sizes, alternately in one loop.
 // Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
 // folded K/V), reference (literal concat + MultiheadAttention, as the Python code).
 #include <benchmark/benchmark.h>
@@ -197,42 +196,7 @@ void run_actor_net(benchmark::State& state, int64_t na) {
   state.counters["kernels_gflops"] = 20.5e6 * static_cast<double>(na) / (kernels_ms / n) / 1e6;
 }
 
-// ActorNet's inference kernels at several chunk sizes (actors per pass), alternately in one loop:
-// chunk<c>_ms for each, and the default's GFLOP/s.
-void run_actor_net_chunks(benchmark::State& state, int64_t na) {
-  c10::InferenceMode guard;
-  auto& net = model()->actor_net;
-  net->set_inference_kernels(true);
-  const auto actors = grid_scene(na, 64).actors;
-  const std::vector<int64_t> chunks = {4, 8, 16, 32, 64, 128};
-  std::vector<double> total(chunks.size(), 0.0);
-  for (int64_t chunk : chunks) {
-    net->set_kernel_chunk(chunk);
-    net(actors);
-  }
-  for (auto _ : state) {
-    for (size_t i = 0; i < chunks.size(); ++i) {
-      net->set_kernel_chunk(chunks[i]);
-      const auto start = Clock::now();
-      benchmark::DoNotOptimize(net(actors).data_ptr());
-      total[i] += ms_since(start);
-    }
-  }
-  net->set_kernel_chunk(jp::models::ActorNetImpl::kDefaultKernelChunk);
-  const double n = static_cast<double>(state.iterations());
-  for (size_t i = 0; i < chunks.size(); ++i) {
-    state.counters["chunk" + std::to_string(chunks[i]) + "_ms"] = total[i] / n;
-  }
-}
-
 void register_grid() {
-  for (int64_t na : {64, 128}) {
-    const std::string name = "BM_ActorNetKernelChunks/" + std::to_string(na);
-    benchmark::RegisterBenchmark(name.c_str(),
-                                 [na](benchmark::State& state) { run_actor_net_chunks(state, na); })
-        ->Unit(benchmark::kMillisecond)
-        ->UseRealTime();
-  }
   for (int64_t na : {1, 16, 32, 64}) {
     const std::string name = "BM_ActorNetKernelsVsAten/" + std::to_string(na);
     benchmark::RegisterBenchmark(name.c_str(),

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "jp/core/check.h"
 #include "jp/models/layers/conv1d_block.h"
 #include "jp/models/layers/conv1d_kernels.h"
 #include "jp/models/layers/res1d.h"
@@ -137,31 +136,6 @@ TEST(ActorNetKernelsTest, KernelsEqualAtenPath) {
       EXPECT_GT(max_abs_diff(net(torch::randn_like(x)), expected), 1e-3);
     }
   }
-}
-
-// Actors go through the kernels in chunks: any chunk size, dividing the batch or not, gives the
-// ATen path's outputs in the same actor order.
-TEST(ActorNetKernelsTest, ChunkSizeDoesNotChangeTheResult) {
-  ActorNet net(ActorNetOptions{});
-  perturb(*net, 6);
-  net->eval();
-  torch::NoGradGuard no_grad;
-  auto x = torch::randn({37, 14, 48});
-  net->set_inference_kernels(false);
-  const auto expected = net(x);
-  net->set_inference_kernels(true);
-  EXPECT_EQ(net->kernel_chunk(), ActorNetImpl::kDefaultKernelChunk);
-  for (int64_t chunk : {1, 5, 16, 36, 37, 64}) {
-    SCOPED_TRACE("chunk " + std::to_string(chunk));
-    net->set_kernel_chunk(chunk);
-    EXPECT_LT(max_abs_diff(net(x), expected), 1e-5 * (1 + expected.abs().max().item<double>()));
-  }
-  // Each actor's row is its own: a permuted batch gives the permuted rows.
-  net->set_kernel_chunk(5);
-  const auto order = torch::randperm(37);
-  EXPECT_LT(max_abs_diff(net(x.index_select(0, order)), expected.index_select(0, order)),
-            1e-5 * (1 + expected.abs().max().item<double>()));
-  EXPECT_THROW(net->set_kernel_chunk(0), ContractError);
 }
 
 TEST(ActorNetKernelsTest, ThreadCountDoesNotChangeTheResult) {

@@ -1,7 +1,5 @@
 #include "jp/models/simpl/actor_net.h"
 
-#include <algorithm>
-
 #include <ATen/ATen.h>
 #include <torch/autograd.h>
 #include <torch/nn/modules/container/sequential.h>
@@ -59,11 +57,6 @@ torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
   return out.select(2, out.size(2) - 1);  // last time step, [N_a, hidden]
 }
 
-void ActorNetImpl::set_kernel_chunk(int64_t actors) {
-  JP_CHECK(actors >= 1, "ActorNet: the kernel chunk must be >= 1 actor, got ", actors);
-  kernel_chunk_ = actors;
-}
-
 bool ActorNetImpl::kernels_applicable(const torch::Tensor& actors) const {
   if (!actors.device().is_cpu() || actors.scalar_type() != torch::kFloat) return false;
   if (torch::GradMode::is_enabled() && actors.requires_grad()) return false;
@@ -79,25 +72,10 @@ bool ActorNetImpl::kernels_applicable(const torch::Tensor& actors) const {
 }
 
 // The same computation as forward() in [N_a, L, C] layout, where each convolution is one GEMM.
-// Every actor is computed independently (GroupNorm(1) normalises one actor's [C, L]), so the
-// actors go through the whole network in chunks whose activations and im2col rows stay in the
-// L2 cache; one pass over all actors at once spills them once N_a reaches a few dozen.
 torch::Tensor ActorNetImpl::forward_kernels(const torch::Tensor& actors) {
   torch::NoGradGuard no_grad;
-  const int64_t n_actors = actors.size(0);
-  const auto input = actors.transpose(1, 2).contiguous();  // [N_a, L, C]
-  if (n_actors <= kernel_chunk_) return forward_kernels_chunk(input);
-  auto result = torch::empty({n_actors, options_.hidden_size()}, input.options());
-  for (int64_t first = 0; first < n_actors; first += kernel_chunk_) {
-    const int64_t count = std::min(kernel_chunk_, n_actors - first);
-    result.narrow(0, first, count).copy_(forward_kernels_chunk(input.narrow(0, first, count)));
-  }
-  return result;
-}
-
-torch::Tensor ActorNetImpl::forward_kernels_chunk(const torch::Tensor& input) {
   std::vector<torch::Tensor> scales;
-  auto out = input;
+  auto out = actors.transpose(1, 2).contiguous();  // [N_a, L, C]
   for (auto& group : blocks_) {
     for (auto& block : group) out = block->forward_channels_last(out);
     scales.push_back(out);
@@ -114,7 +92,7 @@ torch::Tensor ActorNetImpl::forward_kernels_chunk(const torch::Tensor& input) {
                             out.size(1), out.size(2));
     out = lateral;
   }
-  return output->forward_channels_last(out, /*last_step_only=*/true);  // [chunk, hidden]
+  return output->forward_channels_last(out, /*last_step_only=*/true);  // [N_a, hidden]
 }
 
 }  // namespace jp::models

@@ -34,11 +34,6 @@ class ActorNetImpl : public torch::nn::Module {
   // On by default; SimplModel ties it to FusionPath::kFused.
   void set_inference_kernels(bool enabled) { use_kernels_ = enabled; }
   bool kernels_applicable(const torch::Tensor& actors) const;
-  // Actors per pass of the inference kernels (>= 1); the outputs do not depend on it. The
-  // default keeps one chunk's activations and im2col rows in a 1 MB L2 cache (BENCHMARKS.md).
-  static constexpr int64_t kDefaultKernelChunk = 16;
-  void set_kernel_chunk(int64_t actors);
-  int64_t kernel_chunk() const { return kernel_chunk_; }
 
   torch::nn::ModuleList groups{nullptr};   // groups.<s> = Sequential(Res1d, Res1d)
   torch::nn::ModuleList lateral{nullptr};  // lateral.<s> = Conv1dBlock(C_s -> hidden)
@@ -49,10 +44,8 @@ class ActorNetImpl : public torch::nn::Module {
   std::vector<std::vector<Res1d>> blocks_;  // typed handles of groups
   std::vector<Conv1dBlock> laterals_;
   bool use_kernels_ = true;
-  int64_t kernel_chunk_ = kDefaultKernelChunk;
 
   torch::Tensor forward_kernels(const torch::Tensor& actors);
-  torch::Tensor forward_kernels_chunk(const torch::Tensor& input);  // [n, L, C] -> [n, hidden]
 };
 TORCH_MODULE(ActorNet);
 
