@@ -1,12 +1,13 @@
 // ActorNet's channels-last CPU inference kernels against the ATen modules they replace (the
 // reference computation), layer by layer and end to end; and the row kernels against ATen ops.
+#include "jp/models/simpl/actor_net.h"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include "jp/models/layers/conv1d_block.h"
 #include "jp/models/layers/conv1d_kernels.h"
 #include "jp/models/layers/res1d.h"
-#include "jp/models/simpl/actor_net.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -24,20 +25,24 @@ void perturb(torch::nn::Module& module, uint64_t seed) {
 torch::Tensor channels_last_of(const torch::Tensor& x) { return x.transpose(1, 2).contiguous(); }
 
 TEST(Conv1dKernelsTest, Im2colMatchesUnfoldWithPadding) {
-  for (int64_t stride : {1, 2}) {
-    for (int64_t length : {1, 2, 5, 8}) {
-      SCOPED_TRACE(std::to_string(stride) + "/" + std::to_string(length));
-      const int64_t batch = 3, channels = 5;
-      auto x = torch::randn({batch, length, channels});
-      const int64_t out_length = kernels::conv3_out_length(length, stride);
-      auto col = torch::full({batch, out_length, 3 * channels}, 7.f);
-      kernels::conv3_im2col(x.data_ptr<float>(), col.data_ptr<float>(), batch, length, channels,
-                            stride);
-      // [B, C, L + 2] padded; unfold taps of 3 at the stride -> [B, C, L_out, 3].
-      auto padded = at::constant_pad_nd(x.transpose(1, 2), {1, 1});
-      auto taps = padded.unfold(2, 3, stride);
-      auto expected = taps.permute({0, 2, 1, 3}).reshape({batch, out_length, 3 * channels});
-      EXPECT_TRUE(torch::equal(col, expected));
+  // Channel counts below, at and past the 8-channel vector blocks, with a scalar tail.
+  for (int64_t channels : {5, 8, 14, 32}) {
+    for (int64_t stride : {1, 2}) {
+      for (int64_t length : {1, 2, 5, 8}) {
+        SCOPED_TRACE(std::to_string(channels) + "/" + std::to_string(stride) + "/" +
+                     std::to_string(length));
+        const int64_t batch = 3;
+        auto x = torch::randn({batch, length, channels});
+        const int64_t out_length = kernels::conv3_out_length(length, stride);
+        auto col = torch::full({batch, out_length, 3 * channels}, 7.f);
+        kernels::conv3_im2col(x.data_ptr<float>(), col.data_ptr<float>(), batch, length, channels,
+                              stride);
+        // [B, C, L + 2] padded; unfold taps of 3 at the stride -> [B, C, L_out, 3].
+        auto padded = at::constant_pad_nd(x.transpose(1, 2), {1, 1});
+        auto taps = padded.unfold(2, 3, stride);
+        auto expected = taps.permute({0, 2, 1, 3}).reshape({batch, out_length, 3 * channels});
+        EXPECT_TRUE(torch::equal(col, expected));
+      }
     }
   }
 }
@@ -53,8 +58,7 @@ TEST(Conv1dKernelsTest, GroupNormMatchesTorch) {
     auto expected = at::group_norm(x.transpose(1, 2), 1, gamma, beta, 1e-5).transpose(1, 2);
     auto y = torch::empty_like(x);
     kernels::group_norm1(x.data_ptr<float>(), y.data_ptr<float>(), gamma.data_ptr<float>(),
-                         beta.data_ptr<float>(), nullptr, batch, length, channels, 1e-5f, false,
-                         0);
+                         beta.data_ptr<float>(), nullptr, batch, length, channels, 1e-5f, false, 0);
     EXPECT_LT(max_abs_diff(y, expected), 2e-5);
     // Residual, ReLU, in place, only the last step written.
     auto full = (expected + res).relu();

@@ -8,6 +8,7 @@
 
 #include "jp/core/check.h"
 #include "jp/core/log.h"
+#include "jp/core/malloc_tuning.h"
 #include "jp/core/threads.h"
 
 namespace jp::models {
@@ -30,6 +31,7 @@ void prime_blas() {
 
 void set_num_threads(int threads) {
   JP_CHECK(threads >= 1, "set_num_threads: threads must be >= 1, got ", threads);
+  tune_malloc_for_tensors();
   static std::once_flag interop_once;
   std::call_once(interop_once, [] {
     try {
