@@ -25,7 +25,7 @@ void perturb(torch::nn::Module& module, uint64_t seed) {
 torch::Tensor channels_last_of(const torch::Tensor& x) { return x.transpose(1, 2).contiguous(); }
 
 TEST(Conv1dKernelsTest, Im2colMatchesUnfoldWithPadding) {
-  // Channel counts below, at and past the 8-channel vector blocks, with a scalar tail.
+  // Several channel counts, the first layer's 14 among them.
   for (int64_t channels : {5, 8, 14, 32}) {
     for (int64_t stride : {1, 2}) {
       for (int64_t length : {1, 2, 5, 8}) {

@@ -1,5 +1,5 @@
-// glibc malloc settings for tensor workloads (BENCHMARKS.md, "glibc malloc and tensor
-// allocations"). Torch-free.
+// glibc malloc settings for tensor workloads (BENCHMARKS.md, SIMPL forward, "Session 7": glibc
+// malloc). Torch-free.
 #pragma once
 
 #include <functional>
@@ -10,7 +10,7 @@ namespace jp {
 // with fresh mmap pages, and give the heap top back to the OS above twice that threshold. Tensor
 // code that frees and reallocates buffers of many megabytes every step (a training step, the ATen
 // modules' forward) then page-faults on every step: a training step at 16 actors / 64 lanes ran
-// 2.5x slower, at 64 / 256 2.1x slower, than with the settings below.
+// 2.1x to 2.2x slower, at 64 / 256 2.4x to 2.5x slower, than with the settings below.
 constexpr long kMallocMmapThreshold = 256L << 20;  // M_MMAP_THRESHOLD: 256 MB
 constexpr long kMallocTrimThreshold = 512L << 20;  // M_TRIM_THRESHOLD: 512 MB
 
