@@ -1,4 +1,5 @@
-// The fused SFT's online-softmax attention kernel against ATen's bmm + softmax + bmm.
+// The fused SFT's attention kernel (scores, softmax, weighted sums) against ATen's bmm + softmax +
+// bmm. Sender counts rise and fall between calls, so the kernel's per-thread weight buffer grows.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -39,8 +40,8 @@ TEST(SftKernelsTest, AttentionRowsMatchSoftmaxAttention) {
 TEST(SftKernelsTest, AttentionRowsStableForRisingAndExtremeScores) {
   torch::manual_seed(1);
   const int64_t senders = 50, dim = 128;
-  // Scores that rise with the sender (every sender is a new maximum, so the accumulators are
-  // rescaled each step), then scores spread over +-300 (exp underflows for most senders).
+  // Scores that rise with the sender (the maximum is the last sender) and spread up to the
+  // hundreds (exp underflows for most senders).
   auto dir = torch::randn({dim}).abs();
   auto ramp = torch::linspace(0.1, 5.0, senders).view({1, senders, 1});
   auto noise = torch::rand({1, senders, dim}) * 0.1;
@@ -51,7 +52,7 @@ TEST(SftKernelsTest, AttentionRowsStableForRisingAndExtremeScores) {
   auto ours = kernel_attention(p, qk);
   EXPECT_TRUE(torch::isfinite(ours).all().item<bool>());
   EXPECT_LT(max_abs_diff(ours, expected), 1e-4 * expected.abs().max().item<double>());
-  // Reversed order: the first sender holds the maximum, no rescaling at all.
+  // Reversed order: the first sender holds the maximum.
   auto p_rev = p.flip(1).contiguous();
   EXPECT_LT(max_abs_diff(kernel_attention(p_rev, qk), expected),
             1e-4 * expected.abs().max().item<double>());

@@ -1,6 +1,7 @@
 #include "jp/models/layers/sft_kernels.h"
 
 #include <cmath>
+#include <vector>
 
 #include "jp/core/check.h"
 #include "jp/models/layers/vec8.h"
@@ -236,14 +237,6 @@ JP_INLINE Vec exp_nonpositive(Vec x) {
   return y * scale;
 }
 
-JP_INLINE bool any_lane(Vec a, Vec b) {  // any a[k] > b[k]
-  const Ivec gt = a > b;
-  typedef long long L4 __attribute__((vector_size(32)));
-  L4 g;
-  __builtin_memcpy(&g, &gt, sizeof g);
-  return (g[0] | g[1] | g[2] | g[3]) != 0;
-}
-
 static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are one vector");
 
 // The eight head scores qk[h, :] . x of one memory row, as one vector.
@@ -259,48 +252,41 @@ JP_INLINE Vec head_scores(const float* qk, const float* x, int nv, int64_t dim) 
   return s;
 }
 
+// Per receiver, three passes over its memory rows: the head scores of every sender (and their
+// maximum), the softmax weights, then the weighted sums one 8-float column block at a time with
+// the eight head accumulators in registers. The weights of all senders are known before the sums,
+// so nothing is rescaled and the accumulators are stored once, not once per sender.
 template <int V>
 JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, int64_t rows,
-                                   int64_t senders, int64_t dim) {
+                                   int64_t senders, int64_t dim, float* weights) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   for (int64_t r = 0; r < rows; ++r) {
     const float* pr = p + r * senders * dim;
     const float* q = qk + r * kAttentionHeads * dim;
-    float* acc = agg + r * kAttentionHeads * dim;
-    // Sender 0 starts the running maximum m, the running sum l and the accumulators.
+    float* out = agg + r * kAttentionHeads * dim;
     Vec m = head_scores<V>(q, pr, nv, dim);
-    Vec l = splat(1.f);
-    for (int h = 0; h < kAttentionHeads; ++h) {
-      for (int k = 0; k < nv; ++k) store(acc + h * dim + k * kLanes, load(pr + k * kLanes));
-    }
+    store(weights, m);
     for (int64_t i = 1; i < senders; ++i) {
-      const float* x = pr + i * dim;
-      const Vec s = head_scores<V>(q, x, nv, dim);
-      if (any_lane(s, m)) {  // a new maximum: rescale what was accumulated
-        const Vec m_new = s > m ? s : m;
-        const Vec c = exp_nonpositive(m - m_new);
-        l *= c;
-        for (int h = 0; h < kAttentionHeads; ++h) {
-          const Vec ch = splat(c[h]);
-          float* a = acc + h * dim;
-          for (int k = 0; k < nv; ++k) store(a + k * kLanes, load(a + k * kLanes) * ch);
-        }
-        m = m_new;
-      }
-      const Vec w = exp_nonpositive(s - m);
-      l += w;
-      for (int h = 0; h < kAttentionHeads; ++h) {
-        const Vec wh = splat(w[h]);
-        float* a = acc + h * dim;
-        for (int k = 0; k < nv; ++k) {
-          store(a + k * kLanes, load(a + k * kLanes) + wh * load(x + k * kLanes));
-        }
-      }
+      const Vec s = head_scores<V>(q, pr + i * dim, nv, dim);
+      store(weights + i * kAttentionHeads, s);
+      m = s > m ? s : m;
     }
-    for (int h = 0; h < kAttentionHeads; ++h) {
-      const Vec inv = splat(1.f / l[h]);
-      float* a = acc + h * dim;
-      for (int k = 0; k < nv; ++k) store(a + k * kLanes, load(a + k * kLanes) * inv);
+    Vec l = {};
+    for (int64_t i = 0; i < senders; ++i) {
+      const Vec w = exp_nonpositive(load(weights + i * kAttentionHeads) - m);
+      store(weights + i * kAttentionHeads, w);
+      l += w;
+    }
+    const Vec inv = 1.f / l;
+    for (int k = 0; k < nv; ++k) {
+      Vec a[kAttentionHeads] = {};
+      const float* x = pr + k * kLanes;
+      for (int64_t i = 0; i < senders; ++i) {
+        const Vec xv = load(x + i * dim);
+        const float* w = weights + i * kAttentionHeads;
+        for (int h = 0; h < kAttentionHeads; ++h) a[h] += splat(w[h]) * xv;
+      }
+      for (int h = 0; h < kAttentionHeads; ++h) store(out + h * dim + k * kLanes, a[h] * inv[h]);
     }
   }
 }
@@ -335,10 +321,15 @@ void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, i
                     int64_t dim) {
   check_dim(dim);
   JP_CHECK(senders >= 1, "attention_rows: no senders");
+  // The softmax weights of one receiver: senders x 8 floats, reused across calls of a thread.
+  thread_local std::vector<float> weights;
+  if (static_cast<int64_t>(weights.size()) < senders * kAttentionHeads) {
+    weights.resize(static_cast<size_t>(senders * kAttentionHeads));
+  }
   if (dim == 128) {
-    attention_rows_impl<16>(p, qk, agg, rows, senders, dim);
+    attention_rows_impl<16>(p, qk, agg, rows, senders, dim, weights.data());
   } else {
-    attention_rows_impl<0>(p, qk, agg, rows, senders, dim);
+    attention_rows_impl<0>(p, qk, agg, rows, senders, dim, weights.data());
   }
 }
 

@@ -24,7 +24,8 @@ void edge_update_rows(const float* g, const float* bias, const float* g_gamma,
 
 // Folded attention of one tile (step 3): for r < rows and the kHeads heads,
 //   agg[r, h, :] = sum_i softmax_i(qk[r, h, :] . p[r, i, :]) p[r, i, :]
-// as one online-softmax pass over the senders while each memory row is in cache.
+// in three passes over the tile's memory rows: the scores and their maximum, the softmax weights,
+// and the weighted sums with the head accumulators in registers (one column block at a time).
 // p: [rows, senders, D] (the memory after memory_rows), qk: [rows, kHeads, D] (W_k^T q / sqrt(hd)
 // per head; the key bias adds a constant per head and cancels), agg: [rows, kHeads, D].
 constexpr int64_t kAttentionHeads = 8;
