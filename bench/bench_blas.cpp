@@ -2,7 +2,9 @@
 // at::mm, 1 thread) timed before and after one priming GEMM, in one process. Benchmarks run in
 // registration order, so every `cold/...` case runs before the priming and every `primed/...`
 // case after it. This binary deliberately sets the thread counts without jp::models (which would
-// prime at once). Counter: GFLOP/s.
+// prime at once). Counter: GFLOP/s. `BM_PackedGemm/<isa>/...` runs the same shapes through the
+// fused SFT path's own GEMM kernel (jp::models::kernels::gemm, B packed once) for each ISA this
+// CPU supports, after the primed cases.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "jp/core/threads.h"  // set_blas_num_threads only; jp::models would prime
+#include "jp/models/layers/sft_kernels.h"
 
 namespace {
 
@@ -43,6 +46,21 @@ void run_gemm(benchmark::State& state, int64_t m, int64_t k, int64_t n, bool pri
       benchmark::Counter::kIsRate);
 }
 
+void run_packed_gemm(benchmark::State& state, int64_t m, int64_t k, int64_t n,
+                     jp::models::kernels::KernelIsa isa) {
+  auto a = torch::randn({m, k});
+  auto w = torch::randn({n, k});  // a Linear weight: B = W^T
+  auto c = torch::empty({m, n});
+  const auto packed = jp::models::kernels::pack_linear_weight(w.data_ptr<float>(), n, k, k, isa);
+  for (auto _ : state) {
+    jp::models::kernels::gemm(a.data_ptr<float>(), m, packed, c.data_ptr<float>());
+    benchmark::DoNotOptimize(c.data_ptr());
+  }
+  state.counters["gflops"] = benchmark::Counter(
+      2e-9 * static_cast<double>(m * k * n) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -56,6 +74,19 @@ int main(int argc, char** argv) {
       benchmark::RegisterBenchmark(name.c_str(), [m = m, k = k, n = n, prime](
                                                      benchmark::State& state) {
         run_gemm(state, m, k, n, prime);
+      })->UseRealTime();
+    }
+  }
+  using jp::models::kernels::KernelIsa;
+  for (KernelIsa isa : {KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
+    if (!jp::models::kernels::isa_supported(isa)) continue;
+    for (const auto& [m, k, n] : kShapes) {
+      const std::string name = std::string("BM_PackedGemm/") +
+                               jp::models::kernels::isa_name(isa) + "/" + std::to_string(m) +
+                               "x" + std::to_string(k) + "x" + std::to_string(n);
+      benchmark::RegisterBenchmark(name.c_str(), [m = m, k = k, n = n, isa](
+                                                     benchmark::State& state) {
+        run_packed_gemm(state, m, k, n, isa);
       })->UseRealTime();
     }
   }

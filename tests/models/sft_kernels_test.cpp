@@ -1,7 +1,12 @@
-// The fused SFT's attention kernel (scores, softmax, weighted sums) against ATen's bmm + softmax +
-// bmm. Sender counts rise and fall between calls, so the kernel's per-thread weight buffer grows.
+// The fused SFT's kernels against ATen: the attention kernel (scores, softmax, weighted sums)
+// against bmm + softmax + bmm, sender counts rising and falling between calls so that the
+// per-thread weight buffer grows; the packed GEMM and the fused memory + edge-update tile against
+// linear / layer_norm / relu, for every instruction set this CPU supports.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+
+#include <string>
+#include <vector>
 
 #include "jp/models/layers/sft_kernels.h"
 #include "model_test_util.h"
@@ -56,6 +61,177 @@ TEST(SftKernelsTest, AttentionRowsStableForRisingAndExtremeScores) {
   auto p_rev = p.flip(1).contiguous();
   EXPECT_LT(max_abs_diff(kernel_attention(p_rev, qk), expected),
             1e-4 * expected.abs().max().item<double>());
+}
+
+using kernels::KernelIsa;
+
+std::vector<KernelIsa> supported_isas() {
+  std::vector<KernelIsa> out;
+  for (KernelIsa isa : {KernelIsa::kGeneric, KernelIsa::kAvx2, KernelIsa::kAvx512}) {
+    if (kernels::isa_supported(isa)) out.push_back(isa);
+  }
+  return out;
+}
+
+TEST(SftKernelsTest, GenericIsaAlwaysSupportedAndBestIsSupported) {
+  EXPECT_TRUE(kernels::isa_supported(KernelIsa::kGeneric));
+  EXPECT_TRUE(kernels::isa_supported(kernels::best_isa()));
+}
+
+TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
+  torch::manual_seed(2);
+  struct Shape {
+    int64_t k, n;
+  };
+  // D = 128 (the SFT), ActorNet's convolution shapes (3 C x O), a remainder panel of 16 columns
+  // after panels of 32 (48, 80), odd K, and the largest supported sizes.
+  const std::vector<Shape> shapes = {{128, 128}, {42, 32},  {384, 128}, {16, 16},
+                                     {100, 48},  {7, 80},   {768, 256}, {1024, 1024}};
+  for (KernelIsa isa : supported_isas()) {
+    for (const auto& [k, n] : shapes) {
+      for (int64_t m : {0, 1, 5, 6, 12, 13, 37, 389}) {
+        SCOPED_TRACE(std::string(kernels::isa_name(isa)) + " M " + std::to_string(m) + " K " +
+                     std::to_string(k) + " N " + std::to_string(n));
+        // W is a column slice of a wider weight, so that ldw > K is exercised.
+        auto wide = torch::randn({n, k + 5});
+        auto w = wide.narrow(1, 3, k);
+        auto a = torch::randn({m, k});
+        auto packed = kernels::pack_linear_weight(wide.data_ptr<float>() + 3, n, k, k + 5, isa);
+        EXPECT_EQ(packed.isa, isa);
+        auto c = torch::full({m, n}, 7.f);
+        kernels::gemm(a.data_ptr<float>(), m, packed, c.data_ptr<float>());
+        if (m == 0) continue;
+        auto expected = at::linear(a.to(torch::kDouble), w.to(torch::kDouble));
+        EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected), 2e-5 * std::sqrt(double(k)));
+      }
+    }
+  }
+}
+
+TEST(SftKernelsTest, PackingRejectsUnsupportedShapesClearly) {
+  auto w = torch::randn({24, 8});
+  try {
+    (void)kernels::pack_linear_weight(w.data_ptr<float>(), 24, 8, 8);
+    FAIL() << "N = 24 was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("N % 16 == 0"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)kernels::pack_linear_weight(w.data_ptr<float>(), 16, 8, 4), std::exception);
+}
+
+// The pair memory and edge update of one tile, composed from ATen ops in double.
+struct TileReference {
+  torch::Tensor mem, edge;
+};
+TileReference reference_tile(const torch::Tensor& edge, const torch::Tensor& w_e,
+                             const torch::Tensor& recv, const torch::Tensor& send,
+                             const torch::Tensor& mg, const torch::Tensor& mb,
+                             const torch::Tensor& w_pe, const torch::Tensor& bias,
+                             const torch::Tensor& gg, const torch::Tensor& gb,
+                             const torch::Tensor& eg, const torch::Tensor& eb, int64_t rows,
+                             int64_t senders, int64_t edge_pairs) {
+  auto d = [](const torch::Tensor& t) { return t.to(torch::kDouble); };
+  const int64_t dm = w_e.size(0), de = w_e.size(1);
+  auto pre = at::linear(d(edge), d(w_e)).view({rows, senders, dm}) + d(recv).unsqueeze(1) +
+             d(send).unsqueeze(0);
+  auto mem = at::layer_norm(pre, {dm}, d(mg), d(mb), 1e-5).relu().view({rows * senders, dm});
+  auto out = d(edge).clone();
+  if (edge_pairs > 0) {
+    auto e = out.narrow(0, 0, edge_pairs);
+    auto g = at::layer_norm(at::linear(mem.narrow(0, 0, edge_pairs), d(w_pe), d(bias)), {de},
+                            d(gg), d(gb), 1e-5)
+                 .relu();
+    e.copy_(at::layer_norm(e + g, {de}, d(eg), d(eb), 1e-5));
+  }
+  return {mem, out};
+}
+
+TEST(SftKernelsTest, MemoryEdgeTileMatchesLayerOpsForEveryIsa) {
+  torch::manual_seed(3);
+  struct Case {
+    int64_t dm, de, rows, senders, edge_receivers;
+  };
+  // D = D_e = 128 (the fixed-size instantiation), D != D_e, pair counts that are not multiples of
+  // any register tile, all, some and none of the receivers with an edge update.
+  const std::vector<Case> cases = {{128, 128, 3, 80, 3}, {128, 128, 4, 13, 2}, {128, 128, 1, 1, 1},
+                                   {64, 32, 5, 7, 0},     {48, 80, 2, 11, 1},  {128, 128, 2, 37, 0}};
+  for (KernelIsa isa : supported_isas()) {
+    for (const auto& c : cases) {
+      SCOPED_TRACE(std::string(kernels::isa_name(isa)) + " D " + std::to_string(c.dm) + " D_e " +
+                   std::to_string(c.de) + " rows " + std::to_string(c.rows) + " senders " +
+                   std::to_string(c.senders) + " edge receivers " +
+                   std::to_string(c.edge_receivers));
+      const int64_t pairs = c.rows * c.senders;
+      auto edge = torch::randn({pairs, c.de});
+      auto w_e = torch::randn({c.dm, c.de}) / std::sqrt(double(c.de));
+      auto recv = torch::randn({c.rows, c.dm});
+      auto send = torch::randn({c.senders, c.dm});
+      auto mg = torch::rand({c.dm}) + 0.5, mb = torch::randn({c.dm}) * 0.1;
+      auto w_pe = torch::randn({c.de, c.dm}) / std::sqrt(double(c.dm));
+      auto bias = torch::randn({c.de}) * 0.1;
+      auto gg = torch::rand({c.de}) + 0.5, gb = torch::randn({c.de}) * 0.1;
+      auto eg = torch::rand({c.de}) + 0.5, eb = torch::randn({c.de}) * 0.1;
+      const int64_t edge_pairs = c.edge_receivers * c.senders;
+      auto ref = reference_tile(edge, w_e, recv, send, mg, mb, w_pe, bias, gg, gb, eg, eb, c.rows,
+                                c.senders, edge_pairs);
+
+      const auto pm = kernels::pack_linear_weight(w_e.data_ptr<float>(), c.dm, c.de, c.de, isa);
+      const auto pe = kernels::pack_linear_weight(w_pe.data_ptr<float>(), c.de, c.dm, c.dm, isa);
+      auto e_out = edge.clone();
+      auto mem = torch::full({pairs, c.dm}, 5.f);
+      kernels::MemoryEdgeTile t;
+      t.edge = e_out.data_ptr<float>();
+      t.mem = mem.data_ptr<float>();
+      t.recv = recv.data_ptr<float>();
+      t.send = send.data_ptr<float>();
+      t.mem_gamma = mg.data_ptr<float>();
+      t.mem_beta = mb.data_ptr<float>();
+      t.w_mem = &pm;
+      t.rows = c.rows;
+      t.senders = c.senders;
+      t.edge_pairs = edge_pairs;
+      t.w_edge = &pe;
+      t.edge_bias = bias.data_ptr<float>();
+      t.g_gamma = gg.data_ptr<float>();
+      t.g_beta = gb.data_ptr<float>();
+      t.e_gamma = eg.data_ptr<float>();
+      t.e_beta = eb.data_ptr<float>();
+      kernels::memory_edge_rows(t);
+      EXPECT_LT(max_abs_diff(mem.to(torch::kDouble), ref.mem), 2e-5);
+      EXPECT_LT(max_abs_diff(e_out.to(torch::kDouble), ref.edge), 2e-5);
+      // Rows past edge_pairs are left exactly as they were.
+      if (edge_pairs < pairs) {
+        EXPECT_TRUE(torch::equal(e_out.narrow(0, edge_pairs, pairs - edge_pairs),
+                                 edge.narrow(0, edge_pairs, pairs - edge_pairs)));
+      }
+    }
+  }
+}
+
+TEST(SftKernelsTest, MemoryEdgeTileRejectsMismatchedPackings) {
+  if (!kernels::isa_supported(KernelIsa::kAvx2)) GTEST_SKIP() << "needs two instruction sets";
+  auto w = torch::randn({32, 32});
+  const auto pm = kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kAvx2);
+  const auto pe =
+      kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kGeneric);
+  auto e = torch::randn({4, 32}), mem = torch::empty({4, 32}), v = torch::randn({4, 32});
+  kernels::MemoryEdgeTile t;
+  t.edge = e.data_ptr<float>();
+  t.mem = mem.data_ptr<float>();
+  t.recv = v.data_ptr<float>();
+  t.send = v.data_ptr<float>();
+  t.mem_gamma = t.mem_beta = v.data_ptr<float>();
+  t.w_mem = &pm;
+  t.rows = 1;
+  t.senders = 4;
+  t.edge_pairs = 4;
+  t.w_edge = &pe;
+  try {
+    kernels::memory_edge_rows(t);
+    FAIL() << "mixed packings were accepted";
+  } catch (const std::exception& ex) {
+    EXPECT_NE(std::string(ex.what()).find("same ISA"), std::string::npos) << ex.what();
+  }
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "jp/models/layers/sft_kernels.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -95,42 +96,44 @@ JP_INLINE void moments2(const float* a, const float* b, int nv, float inv_dim, f
   *rstd_b = 1.f / std::sqrt(hsum(qb0 + qb1) * inv_dim + eps);
 }
 
-// V > 0: compile-time vector count (the loops unroll fully); V == 0: runtime count.
+// Pair memory rows [t0, t0 + count) of a tile, in place on c (the rows' GEMM result E W_e^T):
+// c[t] = relu(LN(c[t] + recv[t / senders] + send[t % senders])). Two rows at a time (moments2).
 template <int V>
-JP_INLINE void memory_rows_impl(float* p, const float* recv, const float* send, const float* gamma,
-                                const float* beta, int64_t rows, int64_t senders, int64_t dim,
-                                float eps) {
+JP_INLINE void memory_block(float* c, int64_t t0, int64_t count, int64_t senders,
+                            const float* recv, const float* send, const float* gamma,
+                            const float* beta, int64_t dim, float eps) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
-  for (int64_t r = 0; r < rows; ++r) {
-    const float* rv = recv + r * dim;
-    int64_t i = 0;
-    for (; i + 1 < senders; i += 2) {
-      float* a = p + (r * senders + i) * dim;
-      float* b = a + dim;
-      const float* sa = send + i * dim;
-      const float* sb = sa + dim;
-      for (int k = 0; k < nv; ++k) {
-        const Vec rk = load(rv + k * kLanes);
-        store(a + k * kLanes, load(a + k * kLanes) + rk + load(sa + k * kLanes));
-        store(b + k * kLanes, load(b + k * kLanes) + rk + load(sb + k * kLanes));
-      }
-      float mean_a, rstd_a, mean_b, rstd_b;
-      moments2(a, b, nv, inv_dim, eps, &mean_a, &rstd_a, &mean_b, &rstd_b);
-      normalize<true>(a, mean_a, rstd_a, gamma, beta, a, nv);
-      normalize<true>(b, mean_b, rstd_b, gamma, beta, b, nv);
+  int64_t q = 0;
+  for (; q + 1 < count; q += 2) {
+    const int64_t ta = t0 + q, tb = ta + 1;
+    float* a = c + q * dim;
+    float* b = a + dim;
+    const float* ra = recv + (ta / senders) * dim;
+    const float* sa = send + (ta % senders) * dim;
+    const float* rb = recv + (tb / senders) * dim;
+    const float* sb = send + (tb % senders) * dim;
+    for (int k = 0; k < nv; ++k) {
+      store(a + k * kLanes, load(a + k * kLanes) + load(ra + k * kLanes) + load(sa + k * kLanes));
+      store(b + k * kLanes, load(b + k * kLanes) + load(rb + k * kLanes) + load(sb + k * kLanes));
     }
-    for (; i < senders; ++i) {
-      float* row = p + (r * senders + i) * dim;
-      const float* sv = send + i * dim;
-      for (int k = 0; k < nv; ++k) {
-        store(row + k * kLanes,
-              load(row + k * kLanes) + load(rv + k * kLanes) + load(sv + k * kLanes));
-      }
-      float mean, rstd;
-      moments(row, nv, inv_dim, eps, &mean, &rstd);
-      normalize<true>(row, mean, rstd, gamma, beta, row, nv);
+    float mean_a, rstd_a, mean_b, rstd_b;
+    moments2(a, b, nv, inv_dim, eps, &mean_a, &rstd_a, &mean_b, &rstd_b);
+    normalize<true>(a, mean_a, rstd_a, gamma, beta, a, nv);
+    normalize<true>(b, mean_b, rstd_b, gamma, beta, b, nv);
+  }
+  if (q < count) {
+    const int64_t t = t0 + q;
+    float* row = c + q * dim;
+    const float* rv = recv + (t / senders) * dim;
+    const float* sv = send + (t % senders) * dim;
+    for (int k = 0; k < nv; ++k) {
+      store(row + k * kLanes,
+            load(row + k * kLanes) + load(rv + k * kLanes) + load(sv + k * kLanes));
     }
+    float mean, rstd;
+    moments(row, nv, inv_dim, eps, &mean, &rstd);
+    normalize<true>(row, mean, rstd, gamma, beta, row, nv);
   }
 }
 
@@ -291,30 +294,213 @@ JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, 
   }
 }
 
+
+// ---- GEMM with a fused epilogue -----------------------------------------------------------------
+//
+// C = A B with B packed into column panels of NR = NV * L floats (K-major within a panel), A read
+// in place (its rows are the pair rows, already contiguous: no packing copy). The register tile is
+// MR rows x NR columns, MR * NV accumulators: AVX-512 12 x 32 (24 of 32 zmm registers), AVX2
+// 6 x 16 (12 of 16 ymm), generic 4 x 8. One row block of MR rows computes all N columns panel by
+// panel (B stays in L2: 64 KiB at D = 128), so the finished rows are still in L1 when the
+// epilogue normalises them.
+
+typedef float Vec16 __attribute__((vector_size(64)));
+
+template <class V>
+constexpr int kVecLanes = static_cast<int>(sizeof(V) / sizeof(float));
+
+template <class V>
+JP_INLINE V vload(const float* p) {
+  V v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+template <class V>
+JP_INLINE void vstore(float* p, V v) {
+  __builtin_memcpy(p, &v, sizeof v);
+}
+
+template <class V, int MR, int NV>
+struct Tile {
+  using Vector = V;
+  static constexpr int kRows = MR;
+  static constexpr int kVecs = NV;
+  static constexpr int kLanesPerVec = kVecLanes<V>;
+  static constexpr int kPanel = NV * kVecLanes<V>;
+};
+using TileAvx512 = Tile<Vec16, 12, 2>;
+using TileAvx2 = Tile<Vec, 6, 2>;
+using TileGeneric = Tile<Vec, 4, 1>;
+static_assert(TileAvx2::kRows <= TileAvx512::kRows && TileGeneric::kRows <= TileAvx512::kRows);
+
+int64_t panel_width(KernelIsa isa) {
+  switch (isa) {
+    case KernelIsa::kAvx512: return TileAvx512::kPanel;
+    case KernelIsa::kAvx2: return TileAvx2::kPanel;
+    case KernelIsa::kGeneric: break;
+  }
+  return TileGeneric::kPanel;
+}
+
+// c[MR, NV * L] = a[MR, K] bp[K, NV * L] (bp: one panel, row stride NV * L); a rows K apart,
+// c rows ldc apart. (A compile-time K = 128 made the AVX2 tile half as fast: 48 against
+// 103 GFLOP/s.)
+template <class V, int MR, int NV>
+JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, float* c, int64_t ldc) {
+  constexpr int L = kVecLanes<V>;
+  V acc[MR][NV];
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) acc[r][v] = V{};
+  }
+#pragma GCC unroll 4
+  for (int64_t kk = 0; kk < k; ++kk) {
+    V b[NV];
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) b[v] = vload<V>(bp + kk * (NV * L) + v * L);
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r) {
+      const V av = V{} + a[r * k + kk];
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) acc[r][v] += av * b[v];
+    }
+  }
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) vstore<V>(c + r * ldc + v * L, acc[r][v]);
+  }
+}
+
+// c[MR, N] = a[MR, K] B for one full row block (a: MR rows of K floats).
+template <class T>
+JP_INLINE void row_block(const float* a, const PackedB& b, float* c) {
+  using V = typename T::Vector;
+  const int64_t k = b.k;
+  const int64_t n = b.n;
+  const float* bp = b.data.data();
+  int64_t col = 0;
+  for (; col + T::kPanel <= n; col += T::kPanel) {
+    micro_tile<V, T::kRows, T::kVecs>(a, bp + col * k, k, c + col, n);
+  }
+  if (col < n) {  // the last panel is one vector wide (N % 16 == 0, panels of 32)
+    micro_tile<V, T::kRows, 1>(a, bp + col * k, k, c + col, n);
+  }
+}
+
+// Row block of `count <= MR` rows: full blocks read a and write c in place; a partial block goes
+// through zero-padded copies so that the register tile never reads or writes past the rows.
+template <class T>
+JP_INLINE void row_block_any(const float* a, int64_t count, const PackedB& b, float* c,
+                             float* a_pad, float* c_pad) {
+  if (count == T::kRows) {
+    row_block<T>(a, b, c);
+    return;
+  }
+  std::fill(a_pad, a_pad + T::kRows * b.k, 0.f);
+  std::copy(a, a + count * b.k, a_pad);
+  row_block<T>(a_pad, b, c_pad);
+  std::copy(c_pad, c_pad + count * b.n, c);
+}
+
+// Per-thread scratch of the partial row blocks: MR x 1024 floats per buffer (48 KiB for AVX-512).
+float* block_scratch(int which) {
+  constexpr size_t kFloats = static_cast<size_t>(TileAvx512::kRows * kMaxDim);
+  thread_local std::vector<float> buffers[3] = {std::vector<float>(kFloats),
+                                               std::vector<float>(kFloats),
+                                               std::vector<float>(kFloats)};
+  return buffers[which].data();
+}
+
+template <class T>
+JP_INLINE void gemm_impl(const float* a, int64_t m, const PackedB& b, float* c) {
+  float* a_pad = block_scratch(0);
+  float* c_pad = block_scratch(1);
+  for (int64_t t0 = 0; t0 < m; t0 += T::kRows) {
+    const int64_t count = std::min<int64_t>(T::kRows, m - t0);
+    row_block_any<T>(a + t0 * b.k, count, b, c + t0 * b.n, a_pad, c_pad);
+  }
+}
+
+// Per row block: the memory GEMM into mem, memory_block on those rows, and for the block's rows
+// below edge_pairs the edge GEMM into a block buffer and the edge update into edge.
+template <class T, int V>
+JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
+  constexpr int MR = T::kRows;
+  const int64_t de = t.w_mem->k;
+  const int64_t dm = t.w_mem->n;
+  const int64_t pairs = t.rows * t.senders;
+  float* a_pad = block_scratch(0);
+  float* c_pad = block_scratch(1);
+  float* g_blk = block_scratch(2);
+  for (int64_t t0 = 0; t0 < pairs; t0 += MR) {
+    const int64_t count = std::min<int64_t>(MR, pairs - t0);
+    float* e_rows = t.edge + t0 * de;
+    float* m_rows = t.mem + t0 * dm;
+    // The block's memory rows (when partial, in c_pad: zero-padded rows the edge GEMM can read).
+    float* m_blk = m_rows;
+    if (count == MR) {
+      row_block<T>(e_rows, *t.w_mem, m_rows);
+    } else {
+      std::fill(a_pad, a_pad + MR * de, 0.f);
+      std::copy(e_rows, e_rows + count * de, a_pad);
+      row_block<T>(a_pad, *t.w_mem, c_pad);
+      m_blk = c_pad;
+    }
+    memory_block<V>(m_blk, t0, count, t.senders, t.recv, t.send, t.mem_gamma, t.mem_beta, dm,
+                    t.eps);
+    if (m_blk != m_rows) std::copy(m_blk, m_blk + count * dm, m_rows);
+    const int64_t ge = std::min<int64_t>(count, t.edge_pairs - t0);
+    if (ge > 0) {
+      row_block<T>(m_blk, *t.w_edge, g_blk);
+      edge_update_rows_impl<V>(g_blk, t.edge_bias, t.g_gamma, t.g_beta, e_rows, t.e_gamma,
+                               t.e_beta, ge, de, t.eps);
+    }
+  }
+}
+
+template <class T>
+JP_INLINE void memory_edge_dispatch(const MemoryEdgeTile& t) {
+  if (t.w_mem->k == 128 && t.w_mem->n == 128) {
+    memory_edge_impl<T, 16>(t);
+  } else {
+    memory_edge_impl<T, 0>(t);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define JP_TARGET_AVX512 __attribute__((target("arch=x86-64-v4")))
+#define JP_TARGET_AVX2 __attribute__((target("arch=x86-64-v3")))
+#define JP_HAVE_ISA_VARIANTS 1
+#endif
+
+#ifdef JP_HAVE_ISA_VARIANTS
+JP_TARGET_AVX512 void gemm_avx512(const float* a, int64_t m, const PackedB& b, float* c) {
+  gemm_impl<TileAvx512>(a, m, b, c);
+}
+JP_TARGET_AVX2 void gemm_avx2(const float* a, int64_t m, const PackedB& b, float* c) {
+  gemm_impl<TileAvx2>(a, m, b, c);
+}
+JP_TARGET_AVX512 void memory_edge_avx512(const MemoryEdgeTile& t) {
+  memory_edge_dispatch<TileAvx512>(t);
+}
+JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) {
+  memory_edge_dispatch<TileAvx2>(t);
+}
+#endif
+void gemm_generic(const float* a, int64_t m, const PackedB& b, float* c) {
+  gemm_impl<TileGeneric>(a, m, b, c);
+}
+void memory_edge_generic(const MemoryEdgeTile& t) { memory_edge_dispatch<TileGeneric>(t); }
+
+void check_packed(const PackedB& b, const char* what) {
+  JP_CHECK(b.k > 0 && b.n > 0 && b.k <= kMaxDim && b.n <= kMaxDim && b.n % 16 == 0 &&
+               static_cast<int64_t>(b.data.size()) == b.k * b.n && isa_supported(b.isa),
+           what, ": bad packed matrix (K ", b.k, ", N ", b.n, ")");
+}
+
 }  // namespace
-
-JP_KERNEL_CLONES
-void memory_rows(float* p, const float* recv, const float* send, const float* gamma,
-                 const float* beta, int64_t rows, int64_t senders, int64_t dim, float eps) {
-  check_dim(dim);
-  if (dim == 128) {
-    memory_rows_impl<16>(p, recv, send, gamma, beta, rows, senders, dim, eps);
-  } else {
-    memory_rows_impl<0>(p, recv, send, gamma, beta, rows, senders, dim, eps);
-  }
-}
-
-JP_KERNEL_CLONES
-void edge_update_rows(const float* g, const float* bias, const float* g_gamma, const float* g_beta,
-                      float* e, const float* e_gamma, const float* e_beta, int64_t rows,
-                      int64_t dim, float eps) {
-  check_dim(dim);
-  if (dim == 128) {
-    edge_update_rows_impl<16>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
-  } else {
-    edge_update_rows_impl<0>(g, bias, g_gamma, g_beta, e, e_gamma, e_beta, rows, dim, eps);
-  }
-}
 
 JP_KERNEL_CLONES
 void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, int64_t senders,
@@ -342,6 +528,91 @@ void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, 
     rpe_embed_rows_impl<16>(rpe, weight_t, bias, gamma, beta, e, rows, channels, dim, eps);
   } else {
     rpe_embed_rows_impl<0>(rpe, weight_t, bias, gamma, beta, e, rows, channels, dim, eps);
+  }
+}
+
+
+KernelIsa best_isa() {
+  static const KernelIsa isa = [] {
+#ifdef JP_HAVE_ISA_VARIANTS
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+        __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq")) {
+      return KernelIsa::kAvx512;
+    }
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return KernelIsa::kAvx2;
+#endif
+    return KernelIsa::kGeneric;
+  }();
+  return isa;
+}
+
+bool isa_supported(KernelIsa isa) { return static_cast<int>(isa) <= static_cast<int>(best_isa()); }
+
+const char* isa_name(KernelIsa isa) {
+  switch (isa) {
+    case KernelIsa::kAvx512: return "avx512";
+    case KernelIsa::kAvx2: return "avx2";
+    case KernelIsa::kGeneric: break;
+  }
+  return "generic";
+}
+
+PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw, KernelIsa isa) {
+  JP_CHECK(n > 0 && k > 0 && n % 16 == 0 && n <= kMaxDim && k <= kMaxDim && ldw >= k,
+           "pack_linear_weight: need N % 16 == 0, N and K in [1, 1024], ldw >= K; got N ", n,
+           ", K ", k, ", ldw ", ldw);
+  JP_CHECK(isa_supported(isa), "pack_linear_weight: ", isa_name(isa), " not supported here");
+  PackedB b;
+  b.k = k;
+  b.n = n;
+  b.isa = isa;
+  b.data.resize(static_cast<size_t>(k * n));
+  const int64_t panel = panel_width(isa);
+  float* out = b.data.data();
+  for (int64_t col0 = 0; col0 < n; col0 += panel) {
+    const int64_t width = std::min(panel, n - col0);
+    for (int64_t kk = 0; kk < k; ++kk) {
+      for (int64_t j = 0; j < width; ++j) *out++ = w[(col0 + j) * ldw + kk];
+    }
+  }
+  return b;
+}
+
+void gemm(const float* a, int64_t m, const PackedB& b, float* c) {
+  check_packed(b, "gemm");
+  JP_CHECK(m >= 0, "gemm: negative row count");
+  switch (b.isa) {
+#ifdef JP_HAVE_ISA_VARIANTS
+    case KernelIsa::kAvx512: return gemm_avx512(a, m, b, c);
+    case KernelIsa::kAvx2: return gemm_avx2(a, m, b, c);
+#endif
+    default: return gemm_generic(a, m, b, c);
+  }
+}
+
+void memory_edge_rows(const MemoryEdgeTile& t) {
+  JP_CHECK(t.w_mem != nullptr, "memory_edge_rows: no memory weight");
+  check_packed(*t.w_mem, "memory_edge_rows (memory weight)");
+  check_dim(t.w_mem->n);
+  check_dim(t.w_mem->k);
+  JP_CHECK(t.rows >= 0 && t.senders >= 1 && t.edge_pairs >= 0 &&
+               t.edge_pairs <= t.rows * t.senders,
+           "memory_edge_rows: bad rows ", t.rows, ", senders ", t.senders, ", edge pairs ",
+           t.edge_pairs);
+  if (t.edge_pairs > 0) {
+    JP_CHECK(t.w_edge != nullptr, "memory_edge_rows: no edge weight");
+    check_packed(*t.w_edge, "memory_edge_rows (edge weight)");
+    JP_CHECK(t.w_edge->isa == t.w_mem->isa && t.w_edge->k == t.w_mem->n &&
+                 t.w_edge->n == t.w_mem->k,
+             "memory_edge_rows: the edge weight must be [D_e, D] packed for the same ISA");
+  }
+  switch (t.w_mem->isa) {
+#ifdef JP_HAVE_ISA_VARIANTS
+    case KernelIsa::kAvx512: return memory_edge_avx512(t);
+    case KernelIsa::kAvx2: return memory_edge_avx2(t);
+#endif
+    default: return memory_edge_generic(t);
   }
 }
 

@@ -5,22 +5,64 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 namespace jp::models::kernels {
 
-// Pair memory of one tile (simpl-reference §2.5 step 1, factorised): for r < rows, i < senders,
-//   p[r, i, :] = relu(LN(p[r, i, :] + recv[r, :] + send[i, :]))
-// p: [rows, senders, D] (the GEMM result E W_e^T), recv: [rows, D] (W_s x_j + b), send:
-// [senders, D] (W_t x_i).
-void memory_rows(float* p, const float* recv, const float* send, const float* gamma,
-                 const float* beta, int64_t rows, int64_t senders, int64_t dim, float eps);
+// The instruction set a GEMM kernel below runs with. best_isa() is the widest this CPU (and OS)
+// supports; tests run every supported one. Independent of OpenBLAS's own kernel choice.
+enum class KernelIsa { kGeneric, kAvx2, kAvx512 };
+KernelIsa best_isa();
+bool isa_supported(KernelIsa isa);
+const char* isa_name(KernelIsa isa);
 
-// Edge update (step 2) of `rows` pair rows, in place on e:
-//   e[r, :] = LN_e(e[r, :] + relu(LN_g(g[r, :] + bias)))
-// g: [rows, D] (the GEMM result memory W_pe^T), e: [rows, D].
-void edge_update_rows(const float* g, const float* bias, const float* g_gamma,
-                      const float* g_beta, float* e, const float* e_gamma, const float* e_beta,
-                      int64_t rows, int64_t dim, float eps);
+// The right-hand side of a GEMM, B [K, N] with N % 16 == 0, packed once into the column panels the
+// kernels of one ISA read (panel width 32 for AVX-512, 16 for AVX2, 8 otherwise; K-major within a
+// panel). The SFT weights are packed per forward: 64 KiB each at D = 128.
+struct PackedB {
+  std::vector<float> data;
+  int64_t k = 0;
+  int64_t n = 0;
+  KernelIsa isa = KernelIsa::kGeneric;
+};
+// B = W^T for a Linear weight W [N, K] whose rows are `ldw` floats apart (a column slice of a
+// wider weight works: W = w + offset, ldw = the full row length).
+PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
+                           KernelIsa isa = best_isa());
+
+// C [M, N] = A [M, K] B, A and C row-major and contiguous (lda = K, ldc = N). For tests and for
+// callers without an epilogue; M may be anything >= 0.
+void gemm(const float* a, int64_t m, const PackedB& b, float* c);
+
+// Pair memory and edge update of one tile (simpl-reference §2.5 steps 1 and 2, factorised), fused
+// per block of pair rows so that each block's GEMM output is normalised while it is in L1. Pair
+// row t = r * senders + i (receiver r of the tile, sender i):
+//   mem[t, :] = relu(LN_m(edge[t, :] W_e^T + recv[r, :] + send[i, :]))
+// and, for t < edge_pairs, in place on edge:
+//   edge[t, :] = LN_e(edge[t, :] + relu(LN_g(mem[t, :] W_pe^T + bias)))
+// edge: [rows * senders, D_e], mem: [rows * senders, D] (out), recv: [rows, D] (W_s x_j + b),
+// send: [senders, D] (W_t x_i); w_mem packs W_e (K = D_e, N = D), w_edge packs W_pe (K = D,
+// N = D_e, only read when edge_pairs > 0). Both packings must be for the same ISA.
+struct MemoryEdgeTile {
+  float* edge = nullptr;
+  float* mem = nullptr;
+  const float* recv = nullptr;
+  const float* send = nullptr;
+  const float* mem_gamma = nullptr;
+  const float* mem_beta = nullptr;
+  const PackedB* w_mem = nullptr;
+  int64_t rows = 0;
+  int64_t senders = 0;
+  int64_t edge_pairs = 0;
+  const PackedB* w_edge = nullptr;
+  const float* edge_bias = nullptr;
+  const float* g_gamma = nullptr;
+  const float* g_beta = nullptr;
+  const float* e_gamma = nullptr;
+  const float* e_beta = nullptr;
+  float eps = 1e-5f;
+};
+void memory_edge_rows(const MemoryEdgeTile& tile);
 
 // Folded attention of one tile (step 3): for r < rows and the kHeads heads,
 //   agg[r, h, :] = sum_i softmax_i(qk[r, h, :] . p[r, i, :]) p[r, i, :]

@@ -1,6 +1,7 @@
 #include "jp/models/layers/sft_layer.h"
 
 #include <ATen/ATen.h>
+#include <ATen/Parallel.h>
 #include <torch/nn/modules/activation.h>
 
 #include <algorithm>
@@ -279,61 +280,82 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
       embed != nullptr ? embed->weight.t().contiguous() : torch::Tensor();  // [C, D_e]
 
   // Per-token terms, O(N D^2).
-  const auto& w = memory_linear_->weight;
-  const auto w_e_t = w.narrow(1, 0, de).t().contiguous();  // [D_e, D]
+  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
+  const auto w_c = w.contiguous();
+  const kernels::PackedB w_mem = kernels::pack_linear_weight(fptr(w_c), dm, de, w_c.size(1));
   const auto recv =
       at::linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
           .contiguous();                                                          // [R, D]
   const auto send = at::matmul(node_c, w.narrow(1, de + dm, dm).t()).contiguous();  // [N, D]
   const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();      // [R, H, D]
-  const torch::Tensor w_pe_t =
-      options_.update_edge() ? edge_linear_->weight.t().contiguous() : torch::Tensor();  // [D, D_e]
+  kernels::PackedB w_edge;
+  if (options_.update_edge()) {
+    const auto w_pe = edge_linear_->weight.contiguous();  // [D_e, D]
+    w_edge = kernels::pack_linear_weight(fptr(w_pe), de, dm, dm);
+  }
 
   int64_t tile = tile_rows > 0 ? tile_rows : std::max<int64_t>(1, kTileBytes / (n * dm * 4));
   tile = std::min(tile, recv_rows);
   auto opts = node.options();
-  auto mem_buf = torch::empty({tile * n, dm}, opts);
-  auto g_buf = edge_rows > 0 ? torch::empty({tile * n, de}, opts) : torch::Tensor();
   const bool bmm_attention = heads != kernels::kAttentionHeads;
-  auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
-  auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
   auto agg = torch::empty({recv_rows, heads, dm}, opts);
-  const float eps = static_cast<float>(kNormEps);
 
-  for (int64_t j0 = 0; j0 < recv_rows; j0 += tile) {
-    const int64_t rt = std::min(tile, recv_rows - j0);
-    auto e_tile = edge.narrow(0, j0, rt).view({rt * n, de});
-    if (embed != nullptr) {
-      kernels::rpe_embed_rows(fptr(embed->rpe) + j0 * n * channels, fptr(embed_wt),
-                              fptr(embed->bias), fptr(embed->gamma), fptr(embed->beta),
-                              e_tile.data_ptr<float>(), rt * n, channels, de, eps);
-    }
-    auto mem = mem_buf.narrow(0, 0, rt * n);
-    at::mm_out(mem, e_tile, w_e_t);
-    kernels::memory_rows(mem.data_ptr<float>(), fptr(recv) + j0 * dm, fptr(send),
-                         fptr(memory_norm_->weight), fptr(memory_norm_->bias), rt, n, dm, eps);
-    auto agg_rows = agg.narrow(0, j0, rt);
-    if (heads == kernels::kAttentionHeads) {
-      kernels::attention_rows(mem.data_ptr<float>(), fptr(qk) + j0 * heads * dm,
-                              agg_rows.data_ptr<float>(), rt, n, dm);
-    } else {
-      auto mem3 = mem.view({rt, n, dm});
-      auto scores = score_buf.narrow(0, 0, rt);
-      auto probs = prob_buf.narrow(0, 0, rt);
-      at::bmm_out(scores, qk.narrow(0, j0, rt), mem3.transpose(1, 2));
-      at::_softmax_out(probs, scores, /*dim=*/-1, /*half_to_float=*/false);
-      at::bmm_out(agg_rows, probs, mem3);
-    }
-    const int64_t ge = std::clamp<int64_t>(edge_rows - j0, 0, rt);
-    if (ge > 0) {
-      auto g = g_buf.narrow(0, 0, ge * n);
-      at::mm_out(g, mem.narrow(0, 0, ge * n), w_pe_t);
-      kernels::edge_update_rows(fptr(g), fptr(edge_linear_->bias), fptr(edge_norm_->weight),
-                                fptr(edge_norm_->bias), e_tile.data_ptr<float>(),
-                                fptr(norm_edge_->weight), fptr(norm_edge_->bias), ge * n, de,
-                                eps);
-    }
+  kernels::MemoryEdgeTile kt;
+  kt.send = fptr(send);
+  kt.mem_gamma = fptr(memory_norm_->weight);
+  kt.mem_beta = fptr(memory_norm_->bias);
+  kt.w_mem = &w_mem;
+  kt.senders = n;
+  if (options_.update_edge()) {
+    kt.w_edge = &w_edge;
+    kt.edge_bias = fptr(edge_linear_->bias);
+    kt.g_gamma = fptr(edge_norm_->weight);
+    kt.g_beta = fptr(edge_norm_->bias);
+    kt.e_gamma = fptr(norm_edge_->weight);
+    kt.e_beta = fptr(norm_edge_->bias);
   }
+  kt.eps = static_cast<float>(kNormEps);
+
+  // Tiles are independent (each writes its own edge rows and attention rows), so the threads of
+  // at::parallel_for take whole tiles, each with its own tile buffers.
+  const int64_t n_tiles = (recv_rows + tile - 1) / tile;
+  at::parallel_for(0, n_tiles, 1, [&](int64_t tile_begin, int64_t tile_end) {
+    auto mem_buf = torch::empty({tile * n, dm}, opts);
+    auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
+    auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
+    kernels::MemoryEdgeTile t = kt;
+    for (int64_t ti = tile_begin; ti < tile_end; ++ti) {
+      const int64_t j0 = ti * tile;
+      const int64_t rt = std::min(tile, recv_rows - j0);
+      float* e_tile = edge.data_ptr<float>() + j0 * n * de;
+      if (embed != nullptr) {
+        kernels::rpe_embed_rows(fptr(embed->rpe) + j0 * n * channels, fptr(embed_wt),
+                                fptr(embed->bias), fptr(embed->gamma), fptr(embed->beta), e_tile,
+                                rt * n, channels, de, kt.eps);
+      }
+      auto mem = mem_buf.narrow(0, 0, rt * n);
+      // The memory rows of the tile and, for its first edge_rows - j0 receivers, the edge
+      // update (in place on the edge rows; the attention below reads only the memory).
+      t.edge = e_tile;
+      t.mem = mem.data_ptr<float>();
+      t.recv = fptr(recv) + j0 * dm;
+      t.rows = rt;
+      t.edge_pairs = std::clamp<int64_t>(edge_rows - j0, 0, rt) * n;
+      kernels::memory_edge_rows(t);
+      auto agg_rows = agg.narrow(0, j0, rt);
+      if (!bmm_attention) {
+        kernels::attention_rows(mem.data_ptr<float>(), fptr(qk) + j0 * heads * dm,
+                                agg_rows.data_ptr<float>(), rt, n, dm);
+      } else {
+        auto mem3 = mem.view({rt, n, dm});
+        auto scores = score_buf.narrow(0, 0, rt);
+        auto probs = prob_buf.narrow(0, 0, rt);
+        at::bmm_out(scores, qk.narrow(0, j0, rt), mem3.transpose(1, 2));
+        at::_softmax_out(probs, scores, /*dim=*/-1, /*half_to_float=*/false);
+        at::bmm_out(agg_rows, probs, mem3);
+      }
+    }
+  });
   return finish(node_c.narrow(0, 0, recv_rows), attention_output(agg, torch::Tensor()));
 }
 
