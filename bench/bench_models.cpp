@@ -282,6 +282,7 @@ void register_scenes() {
 
 int main(int argc, char** argv) {
   jp::models::set_num_threads(1);
+  (void)model();  // built outside InferenceMode, as the predictor builds its model
   register_grid();
   register_scenes();
   benchmark::Initialize(&argc, argv);

@@ -98,11 +98,16 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
         auto a = torch::randn({m, k});
         auto packed = kernels::pack_linear_weight(wide.data_ptr<float>() + 3, n, k, k + 5, isa);
         EXPECT_EQ(packed.isa, isa);
+        auto bias = torch::randn({n});
         auto c = torch::full({m, n}, 7.f);
+        auto cb = torch::full({m, n}, 7.f);
         kernels::gemm(a.data_ptr<float>(), m, packed, c.data_ptr<float>());
+        kernels::gemm(a.data_ptr<float>(), m, packed, cb.data_ptr<float>(), bias.data_ptr<float>());
         if (m == 0) continue;
         auto expected = at::linear(a.to(torch::kDouble), w.to(torch::kDouble));
         EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected), 2e-5 * std::sqrt(double(k)));
+        EXPECT_LT(max_abs_diff(cb.to(torch::kDouble), expected + bias.to(torch::kDouble)),
+                  2e-5 * std::sqrt(double(k)));
       }
     }
   }
@@ -153,8 +158,9 @@ TEST(SftKernelsTest, MemoryEdgeTileMatchesLayerOpsForEveryIsa) {
   };
   // D = D_e = 128 (the fixed-size instantiation), D != D_e, pair counts that are not multiples of
   // any register tile, all, some and none of the receivers with an edge update.
-  const std::vector<Case> cases = {{128, 128, 3, 80, 3}, {128, 128, 4, 13, 2}, {128, 128, 1, 1, 1},
-                                   {64, 32, 5, 7, 0},     {48, 80, 2, 11, 1},  {128, 128, 2, 37, 0}};
+  const std::vector<Case> cases = {{128, 128, 3, 80, 3}, {128, 128, 4, 13, 2},
+                                   {128, 128, 1, 1, 1},  {64, 32, 5, 7, 0},
+                                   {48, 80, 2, 11, 1},   {128, 128, 2, 37, 0}};
   for (KernelIsa isa : supported_isas()) {
     for (const auto& c : cases) {
       SCOPED_TRACE(std::string(kernels::isa_name(isa)) + " D " + std::to_string(c.dm) + " D_e " +

@@ -10,6 +10,7 @@ jp_add_library(models
     layers/point_aggregate_block.cpp
     layers/multihead_attention.cpp
     layers/sft_kernels.cpp
+    layers/packed_linear.cpp
     layers/sft_layer.cpp
     simpl/actor_net.cpp
     simpl/lane_net.cpp

@@ -20,8 +20,8 @@ AnchorDecoderLayerImpl::AnchorDecoderLayerImpl(const AnchorTransformerOptions& o
   const auto attn = torch::nn::MultiheadAttentionOptions(o.d_embed(), o.num_heads()).dropout(o.dropout());
   self_attn = register_module("self_attn", torch::nn::MultiheadAttention(attn));
   cross_attn = register_module("cross_attn", torch::nn::MultiheadAttention(attn));
-  linear1 = register_module("linear1", torch::nn::Linear(o.d_embed(), o.d_ffn()));
-  linear2 = register_module("linear2", torch::nn::Linear(o.d_ffn(), o.d_embed()));
+  linear1 = register_module("linear1", PackedLinear(o.d_embed(), o.d_ffn()));
+  linear2 = register_module("linear2", PackedLinear(o.d_ffn(), o.d_embed()));
   norm1 = register_module("norm1", make_norm(o.d_embed()));
   norm2 = register_module("norm2", make_norm(o.d_embed()));
   norm3 = register_module("norm3", make_norm(o.d_embed()));

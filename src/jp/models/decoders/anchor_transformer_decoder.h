@@ -22,6 +22,7 @@
 
 #include "jp/models/decoders/multi_mlp_decoder.h"
 #include "jp/models/decoders/trajectory_decoder.h"
+#include "jp/models/layers/packed_linear.h"
 
 namespace jp::models {
 
@@ -49,8 +50,8 @@ class AnchorDecoderLayerImpl : public torch::nn::Module {
 
   torch::nn::MultiheadAttention self_attn{nullptr};
   torch::nn::MultiheadAttention cross_attn{nullptr};
-  torch::nn::Linear linear1{nullptr};
-  torch::nn::Linear linear2{nullptr};
+  PackedLinear linear1{nullptr};
+  PackedLinear linear2{nullptr};
   torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
   torch::nn::Dropout dropout{nullptr};
 };

@@ -8,6 +8,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/conv1d_kernels.h"
+#include "jp/models/layers/packed_linear.h"
 
 namespace jp::models {
 
@@ -80,12 +81,12 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) 
   JP_CHECK(weight.size(1) == channels, "channels_last::conv1d: ", channels,
            " input channels for a weight of ", weight.sizes());
   const int64_t out_length = kernels::conv3_out_length(length, stride);
-  const auto w = weight.reshape({out_channels, channels * k}).t();  // [C k, O], no copy
+  const auto w = weight.reshape({out_channels, channels * k});  // [O, C k], no copy
   if (k == 1) {
     // Rows stride * t of x; a strided view (no copy) when the stride divides the length.
     auto rows = stride == 1 ? x.view({batch * length, channels})
                             : x.slice(1, 0, length, stride).reshape({batch * out_length, channels});
-    return at::mm(rows, w).view({batch, out_length, out_channels});
+    return packed_linear(rows, w).view({batch, out_length, out_channels});
   }
   auto col = at::empty({batch * out_length, 3 * channels}, x.options());
   const float* xp = x.data_ptr<float>();
@@ -94,7 +95,7 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) 
     kernels::conv3_im2col(xp + begin * length * channels, cp + begin * out_length * 3 * channels,
                           end - begin, length, channels, stride);
   });
-  return at::mm(col, w).view({batch, out_length, out_channels});
+  return packed_linear(col, w).view({batch, out_length, out_channels});
 }
 
 torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,

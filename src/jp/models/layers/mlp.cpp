@@ -5,12 +5,13 @@
 #include <torch/nn/modules/normalization.h>
 
 #include "jp/core/check.h"
+#include "jp/models/layers/packed_linear.h"
 
 namespace jp::models {
 
 void append_linear_norm_relu(torch::nn::Sequential& seq, int64_t in_features,
                              int64_t out_features) {
-  seq->push_back(torch::nn::Linear(in_features, out_features));
+  seq->push_back(PackedLinear(in_features, out_features));
   seq->push_back(
       torch::nn::LayerNorm(torch::nn::LayerNormOptions({out_features}).eps(1e-5)));
   seq->push_back(torch::nn::ReLU());
@@ -22,7 +23,7 @@ torch::nn::Sequential make_mlp(const std::vector<int64_t>& widths, int64_t final
   for (size_t idx = 0; idx + 1 < widths.size(); ++idx) {
     append_linear_norm_relu(seq, widths[idx], widths[idx + 1]);
   }
-  if (final_out > 0) seq->push_back(torch::nn::Linear(widths.back(), final_out));
+  if (final_out > 0) seq->push_back(PackedLinear(widths.back(), final_out));
   return seq;
 }
 

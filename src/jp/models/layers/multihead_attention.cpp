@@ -16,7 +16,7 @@ MultiheadAttentionImpl::MultiheadAttentionImpl(const MultiheadAttentionOptions& 
            options.num_heads());
   in_proj_weight = register_parameter("in_proj_weight", torch::empty({3 * dim, dim}));
   in_proj_bias = register_parameter("in_proj_bias", torch::empty({3 * dim}));
-  out_proj = register_module("out_proj", torch::nn::Linear(dim, dim));
+  out_proj = register_module("out_proj", PackedLinear(dim, dim));
   torch::NoGradGuard no_grad;
   torch::nn::init::xavier_uniform_(in_proj_weight);
   in_proj_bias.zero_();

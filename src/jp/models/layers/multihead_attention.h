@@ -10,6 +10,8 @@
 
 #include <cstdint>
 
+#include "jp/models/layers/packed_linear.h"
+
 namespace jp::models {
 
 struct MultiheadAttentionOptions {
@@ -34,7 +36,7 @@ class MultiheadAttentionImpl : public torch::nn::Module {
 
   torch::Tensor in_proj_weight;  // [3D, D]
   torch::Tensor in_proj_bias;    // [3D]
-  torch::nn::Linear out_proj{nullptr};
+  PackedLinear out_proj{nullptr};
 
  private:
   MultiheadAttentionOptions options_;

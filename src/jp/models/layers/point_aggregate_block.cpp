@@ -4,6 +4,7 @@
 #include <torch/nn/modules/linear.h>
 
 #include "jp/models/layers/mlp.h"
+#include "jp/models/layers/packed_linear.h"
 
 namespace jp::models {
 
@@ -24,8 +25,8 @@ torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
   // [N_l, P, 2H] concatenation of the reference is never built).
   const int64_t hidden = options_.hidden_size();
   const auto& first = fc2_[0]->as<torch::nn::Linear>();
-  auto y = at::linear(h, first->weight.narrow(1, 0, hidden)) +
-           at::linear(pooled, first->weight.narrow(1, hidden, hidden), first->bias);
+  auto y = packed_linear(h, first->weight.narrow(1, 0, hidden)) +
+           packed_linear(pooled, first->weight.narrow(1, hidden, hidden), first->bias);
   for (auto it = fc2_->begin() + 1; it != fc2_->end(); ++it) y = it->forward(y);
   auto out = norm_(x + y);
   if (options_.aggregate_out()) return std::get<0>(out.max(/*dim=*/1));  // [N_l, H]

@@ -342,17 +342,21 @@ int64_t panel_width(KernelIsa isa) {
   return TileGeneric::kPanel;
 }
 
-// c[MR, NV * L] = a[MR, K] bp[K, NV * L] (bp: one panel, row stride NV * L); a rows K apart,
-// c rows ldc apart. (A compile-time K = 128 made the AVX2 tile half as fast: 48 against
-// 103 GFLOP/s.)
+// c[MR, NV * L] = a[MR, K] bp[K, NV * L] (+ bias[NV * L] when not null; bp: one panel, row
+// stride NV * L); a rows K apart, c rows ldc apart. K is a runtime value: a compile-time K = 128
+// made the AVX2 tile half as fast (48 against 103 GFLOP/s).
 template <class V, int MR, int NV>
-JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, float* c, int64_t ldc) {
+JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, const float* bias, float* c,
+                          int64_t ldc) {
   constexpr int L = kVecLanes<V>;
   V acc[MR][NV];
+  V init[NV];
+#pragma GCC unroll 4
+  for (int v = 0; v < NV; ++v) init[v] = bias != nullptr ? vload<V>(bias + v * L) : V{};
 #pragma GCC unroll 16
   for (int r = 0; r < MR; ++r) {
 #pragma GCC unroll 4
-    for (int v = 0; v < NV; ++v) acc[r][v] = V{};
+    for (int v = 0; v < NV; ++v) acc[r][v] = init[v];
   }
 #pragma GCC unroll 4
   for (int64_t kk = 0; kk < k; ++kk) {
@@ -373,34 +377,37 @@ JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, float* c, 
   }
 }
 
-// c[MR, N] = a[MR, K] B for one full row block (a: MR rows of K floats).
+// c[MR, N] = a[MR, K] B (+ bias) for one full row block (a: MR rows of K floats).
 template <class T>
-JP_INLINE void row_block(const float* a, const PackedB& b, float* c) {
+JP_INLINE void row_block(const float* a, const PackedB& b, float* c,
+                         const float* bias = nullptr) {
   using V = typename T::Vector;
   const int64_t k = b.k;
   const int64_t n = b.n;
   const float* bp = b.data.data();
   int64_t col = 0;
   for (; col + T::kPanel <= n; col += T::kPanel) {
-    micro_tile<V, T::kRows, T::kVecs>(a, bp + col * k, k, c + col, n);
+    micro_tile<V, T::kRows, T::kVecs>(a, bp + col * k, k, bias != nullptr ? bias + col : nullptr,
+                                       c + col, n);
   }
   if (col < n) {  // the last panel is one vector wide (N % 16 == 0, panels of 32)
-    micro_tile<V, T::kRows, 1>(a, bp + col * k, k, c + col, n);
+    micro_tile<V, T::kRows, 1>(a, bp + col * k, k, bias != nullptr ? bias + col : nullptr, c + col,
+                               n);
   }
 }
 
 // Row block of `count <= MR` rows: full blocks read a and write c in place; a partial block goes
 // through zero-padded copies so that the register tile never reads or writes past the rows.
 template <class T>
-JP_INLINE void row_block_any(const float* a, int64_t count, const PackedB& b, float* c,
-                             float* a_pad, float* c_pad) {
+JP_INLINE void row_block_any(const float* a, int64_t count, const PackedB& b, const float* bias,
+                             float* c, float* a_pad, float* c_pad) {
   if (count == T::kRows) {
-    row_block<T>(a, b, c);
+    row_block<T>(a, b, c, bias);
     return;
   }
   std::fill(a_pad, a_pad + T::kRows * b.k, 0.f);
   std::copy(a, a + count * b.k, a_pad);
-  row_block<T>(a_pad, b, c_pad);
+  row_block<T>(a_pad, b, c_pad, bias);
   std::copy(c_pad, c_pad + count * b.n, c);
 }
 
@@ -414,12 +421,13 @@ float* block_scratch(int which) {
 }
 
 template <class T>
-JP_INLINE void gemm_impl(const float* a, int64_t m, const PackedB& b, float* c) {
+JP_INLINE void gemm_impl(const float* a, int64_t m, const PackedB& b, const float* bias,
+                         float* c) {
   float* a_pad = block_scratch(0);
   float* c_pad = block_scratch(1);
   for (int64_t t0 = 0; t0 < m; t0 += T::kRows) {
     const int64_t count = std::min<int64_t>(T::kRows, m - t0);
-    row_block_any<T>(a + t0 * b.k, count, b, c + t0 * b.n, a_pad, c_pad);
+    row_block_any<T>(a + t0 * b.k, count, b, bias, c + t0 * b.n, a_pad, c_pad);
   }
 }
 
@@ -476,11 +484,13 @@ JP_INLINE void memory_edge_dispatch(const MemoryEdgeTile& t) {
 #endif
 
 #ifdef JP_HAVE_ISA_VARIANTS
-JP_TARGET_AVX512 void gemm_avx512(const float* a, int64_t m, const PackedB& b, float* c) {
-  gemm_impl<TileAvx512>(a, m, b, c);
+JP_TARGET_AVX512 void gemm_avx512(const float* a, int64_t m, const PackedB& b, const float* bias,
+                                  float* c) {
+  gemm_impl<TileAvx512>(a, m, b, bias, c);
 }
-JP_TARGET_AVX2 void gemm_avx2(const float* a, int64_t m, const PackedB& b, float* c) {
-  gemm_impl<TileAvx2>(a, m, b, c);
+JP_TARGET_AVX2 void gemm_avx2(const float* a, int64_t m, const PackedB& b, const float* bias,
+                              float* c) {
+  gemm_impl<TileAvx2>(a, m, b, bias, c);
 }
 JP_TARGET_AVX512 void memory_edge_avx512(const MemoryEdgeTile& t) {
   memory_edge_dispatch<TileAvx512>(t);
@@ -489,8 +499,8 @@ JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) {
   memory_edge_dispatch<TileAvx2>(t);
 }
 #endif
-void gemm_generic(const float* a, int64_t m, const PackedB& b, float* c) {
-  gemm_impl<TileGeneric>(a, m, b, c);
+void gemm_generic(const float* a, int64_t m, const PackedB& b, const float* bias, float* c) {
+  gemm_impl<TileGeneric>(a, m, b, bias, c);
 }
 void memory_edge_generic(const MemoryEdgeTile& t) { memory_edge_dispatch<TileGeneric>(t); }
 
@@ -579,15 +589,15 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw, Ke
   return b;
 }
 
-void gemm(const float* a, int64_t m, const PackedB& b, float* c) {
+void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias) {
   check_packed(b, "gemm");
   JP_CHECK(m >= 0, "gemm: negative row count");
   switch (b.isa) {
 #ifdef JP_HAVE_ISA_VARIANTS
-    case KernelIsa::kAvx512: return gemm_avx512(a, m, b, c);
-    case KernelIsa::kAvx2: return gemm_avx2(a, m, b, c);
+    case KernelIsa::kAvx512: return gemm_avx512(a, m, b, bias, c);
+    case KernelIsa::kAvx2: return gemm_avx2(a, m, b, bias, c);
 #endif
-    default: return gemm_generic(a, m, b, c);
+    default: return gemm_generic(a, m, b, bias, c);
   }
 }
 

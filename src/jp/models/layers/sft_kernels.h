@@ -30,9 +30,9 @@ struct PackedB {
 PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
                            KernelIsa isa = best_isa());
 
-// C [M, N] = A [M, K] B, A and C row-major and contiguous (lda = K, ldc = N). For tests and for
-// callers without an epilogue; M may be anything >= 0.
-void gemm(const float* a, int64_t m, const PackedB& b, float* c);
+// C [M, N] = A [M, K] B (+ bias [N] on every row when bias is not null), A and C row-major and
+// contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
+void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias = nullptr);
 
 // Pair memory and edge update of one tile (simpl-reference §2.5 steps 1 and 2, factorised), fused
 // per block of pair rows so that each block's GEMM output is normalised while it is in L1. Pair

@@ -33,12 +33,12 @@ SftLayerImpl::SftLayerImpl(const SftLayerOptions& options) : options_(options) {
   JP_CHECK(options.n_head() > 0 && dm % options.n_head() == 0, "SftLayer: d_model ", dm,
            " not divisible by n_head ", options.n_head());
   // Registration order = the reference state_dict order (simpl-reference §3).
-  memory_linear_ = torch::nn::Linear(dm + dm + de, dm);
+  memory_linear_ = PackedLinear(dm + dm + de, dm);
   memory_norm_ = make_layer_norm(dm);
   proj_memory_ = register_module(
       "proj_memory", torch::nn::Sequential(memory_linear_, memory_norm_, torch::nn::ReLU()));
   if (options.update_edge()) {
-    edge_linear_ = torch::nn::Linear(dm, de);
+    edge_linear_ = PackedLinear(dm, de);
     edge_norm_ = make_layer_norm(de);
     proj_edge_ = register_module(
         "proj_edge", torch::nn::Sequential(edge_linear_, edge_norm_, torch::nn::ReLU()));
@@ -48,9 +48,9 @@ SftLayerImpl::SftLayerImpl(const SftLayerOptions& options) : options_(options) {
       "multihead_attn",
       MultiheadAttention(
           MultiheadAttentionOptions(dm, options.n_head()).dropout(options.dropout())));
-  linear1_ = register_module("linear1", torch::nn::Linear(dm, options.d_ffn()));
+  linear1_ = register_module("linear1", PackedLinear(dm, options.d_ffn()));
   dropout_ = register_module("dropout", torch::nn::Dropout(options.dropout()));
-  linear2_ = register_module("linear2", torch::nn::Linear(options.d_ffn(), dm));
+  linear2_ = register_module("linear2", PackedLinear(options.d_ffn(), dm));
   norm2_ = register_module("norm2", make_layer_norm(dm));
   norm3_ = register_module("norm3", make_layer_norm(dm));
   dropout2_ = register_module("dropout2", torch::nn::Dropout(options.dropout()));
@@ -110,7 +110,7 @@ torch::Tensor SftLayerImpl::folded_query(const torch::Tensor& node_rows) {
   const int64_t rows = node_rows.size(0);
   const auto& w = multihead_attn_->in_proj_weight;
   const auto& b = multihead_attn_->in_proj_bias;
-  auto q = at::linear(node_rows, w.narrow(0, 0, dm), b.narrow(0, 0, dm)) /
+  auto q = packed_linear(node_rows, w.narrow(0, 0, dm), b.narrow(0, 0, dm)) /
            std::sqrt(static_cast<double>(hd));                          // [R, D]
   auto w_k = w.narrow(0, dm, dm).reshape({heads, hd, dm});              // [H, hd, D]
   auto qk = at::bmm(q.view({rows, heads, hd}).transpose(0, 1), w_k);    // [H, R, D]
@@ -284,9 +284,9 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   const auto w_c = w.contiguous();
   const kernels::PackedB w_mem = kernels::pack_linear_weight(fptr(w_c), dm, de, w_c.size(1));
   const auto recv =
-      at::linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
+      packed_linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
           .contiguous();                                                          // [R, D]
-  const auto send = at::matmul(node_c, w.narrow(1, de + dm, dm).t()).contiguous();  // [N, D]
+  const auto send = packed_linear(node_c, w.narrow(1, de + dm, dm)).contiguous();  // [N, D]
   const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();      // [R, H, D]
   kernels::PackedB w_edge;
   if (options_.update_edge()) {

@@ -15,6 +15,7 @@
 #include <cstdint>
 
 #include "jp/models/layers/multihead_attention.h"
+#include "jp/models/layers/packed_linear.h"
 #include "jp/models/simpl_options.h"
 
 namespace jp::models {
@@ -98,16 +99,17 @@ class SftLayerImpl : public torch::nn::Module {
 
   SftLayerOptions options_;
   torch::nn::Sequential proj_memory_{nullptr};
-  torch::nn::Linear memory_linear_{nullptr};    // proj_memory.0: [D, D_e + 2D], cols [E | x_j | x_i]
+  // proj_memory.0: [D, D_e + 2D], columns [E | x_j | x_i]
+  PackedLinear memory_linear_{nullptr};
   torch::nn::LayerNorm memory_norm_{nullptr};   // proj_memory.1
   torch::nn::Sequential proj_edge_{nullptr};    // only with update_edge
-  torch::nn::Linear edge_linear_{nullptr};      // proj_edge.0
+  PackedLinear edge_linear_{nullptr};           // proj_edge.0
   torch::nn::LayerNorm edge_norm_{nullptr};     // proj_edge.1
   torch::nn::LayerNorm norm_edge_{nullptr};
   MultiheadAttention multihead_attn_{nullptr};
-  torch::nn::Linear linear1_{nullptr};
+  PackedLinear linear1_{nullptr};
   torch::nn::Dropout dropout_{nullptr};
-  torch::nn::Linear linear2_{nullptr};
+  PackedLinear linear2_{nullptr};
   torch::nn::LayerNorm norm2_{nullptr};
   torch::nn::LayerNorm norm3_{nullptr};
   torch::nn::Dropout dropout2_{nullptr};
