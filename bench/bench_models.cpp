@@ -234,6 +234,26 @@ void register_grid() {
   }
 }
 
+// The fused forward at 1 and 2 threads (jp::models::set_num_threads for the case, then back to 1):
+// shows how the inference kernels and at::parallel_for split the work.
+void register_threads() {
+  for (int threads : {1, 2}) {
+    for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {64, 64}, {64, 256}}) {
+      const std::string name = "BM_SimplForwardThreads/" + std::to_string(threads) + "/" +
+                               std::to_string(na) + "/" + std::to_string(nl);
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [threads, na = na, nl = nl](benchmark::State& state) {
+                                     jp::models::set_num_threads(threads);
+                                     run_forward(state, grid_scene(na, nl), FusionPath::kFused,
+                                                 kReferenceGridMs.at({na, nl}));
+                                     jp::models::set_num_threads(1);
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
+  }
+}
+
 void register_scenes() {
   const auto dir = shared_dir() / "golden" / "scenes";
   std::error_code ec;
@@ -284,6 +304,7 @@ int main(int argc, char** argv) {
   jp::models::set_num_threads(1);
   (void)model();  // built outside InferenceMode, as the predictor builds its model
   register_grid();
+  register_threads();
   register_scenes();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

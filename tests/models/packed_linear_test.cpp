@@ -1,13 +1,15 @@
 // packed_linear and PackedLinear: the packed GEMM path against at::linear, the fallbacks (autograd,
 // unsupported shapes), and the per-thread packed-weight cache: it must notice in-place changes,
 // freed and reallocated weights, column slices of one storage, and inference tensors.
+#include "jp/models/layers/packed_linear.h"
+
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <string>
 #include <vector>
 
-#include "jp/models/layers/packed_linear.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -107,6 +109,9 @@ TEST(PackedLinearTest, InferenceTensorWeightsAreCheckedByContent) {
 TEST(PackedLinearTest, CacheStaysBounded) {
   torch::NoGradGuard no_grad;
   auto x = torch::randn({2, 16});
+  auto w0 = torch::randn({16, 16});
+  const auto held = packed_weight(w0);  // must survive the cache being emptied below
+  const std::vector<float> held_data = held->data;
   std::vector<torch::Tensor> alive;
   for (int i = 0; i < 700; ++i) {
     alive.push_back(torch::randn({16, 16}));
@@ -114,6 +119,17 @@ TEST(PackedLinearTest, CacheStaysBounded) {
   }
   EXPECT_LE(packed_weight_cache_size(), 512);
   EXPECT_GT(packed_weight_cache_size(), 0);
+  EXPECT_EQ(held->data, held_data);
+  auto y = torch::empty({2, 16});
+  kernels::gemm(x.data_ptr<float>(), 2, *held, y.data_ptr<float>());
+  EXPECT_LT(max_abs_diff(y, reference(x, w0, {})), 1e-4);
+  // A weight the kernels cannot take is refused by name.
+  try {
+    (void)packed_weight(torch::randn({16, 16}).t().contiguous().t());
+    FAIL() << "a transposed weight was packed";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("unit column stride"), std::string::npos) << e.what();
+  }
   // Still correct after the cache was emptied.
   EXPECT_LT(max_abs_diff(packed_linear(x, alive.front()), reference(x, alive.front(), {})), 1e-4);
 }

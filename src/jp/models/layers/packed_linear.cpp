@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
 #include <utility>
 #include <vector>
 
+#include "jp/core/check.h"
 #include "jp/models/layers/sft_kernels.h"
 
 namespace jp::models {
@@ -32,7 +34,8 @@ struct CacheEntry {
   // Inference tensors have no version counter: their entry keeps a copy of W ([N, K]) and is
   // valid while W still equals it.
   std::vector<float> copy;
-  kernels::PackedB packed;
+  // Shared, so that a caller's copy outlives the entry (later calls may refresh or drop it).
+  std::shared_ptr<const kernels::PackedB> packed;
 };
 
 std::vector<CacheEntry>& cache() {
@@ -54,7 +57,8 @@ bool same_as_copy(const torch::Tensor& w, const std::vector<float>& copy) {
 
 // Packs w into e (and, for an inference tensor, keeps the copy it is checked against).
 void refresh(CacheEntry& e, const torch::Tensor& w, bool inference) {
-  e.packed = kernels::pack_linear_weight(w.data_ptr<float>(), e.n, e.k, e.ldw);
+  e.packed = std::make_shared<const kernels::PackedB>(
+      kernels::pack_linear_weight(w.data_ptr<float>(), e.n, e.k, e.ldw));
   if (inference) {
     e.copy.resize(static_cast<size_t>(e.n * e.k));
     const float* p = w.data_ptr<float>();
@@ -65,8 +69,11 @@ void refresh(CacheEntry& e, const torch::Tensor& w, bool inference) {
   }
 }
 
-// The packed copy of w, from this thread's cache when it is still valid.
-const kernels::PackedB& packed_weight(const torch::Tensor& w) {
+}  // namespace
+
+std::shared_ptr<const kernels::PackedB> packed_weight(const torch::Tensor& w) {
+  JP_CHECK(w.defined() && cpu_float(w) && w.dim() == 2 && w.stride(1) == 1,
+           "packed_weight: needs a CPU float [N, K] weight with unit column stride");
   const bool inference = w.is_inference();
   const c10::StorageImpl* storage = w.storage().unsafeGetStorageImpl();
   const void* data = w.storage().data();
@@ -95,8 +102,6 @@ const kernels::PackedB& packed_weight(const torch::Tensor& w) {
   return entries.back().packed;
 }
 
-}  // namespace
-
 bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
   if (!x.defined() || !w.defined() || !cpu_float(x) || !cpu_float(w) || w.dim() != 2 ||
       x.dim() < 1) {
@@ -123,7 +128,8 @@ torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w,
   auto sizes = x.sizes().vec();
   sizes.back() = n;
   auto y = torch::empty(sizes, x.options());
-  const kernels::PackedB& packed = packed_weight(w);
+  const auto packed_ptr = packed_weight(w);
+  const kernels::PackedB& packed = *packed_ptr;
   const float* xp = xc.data_ptr<float>();
   const float* bp = bc.defined() ? bc.data_ptr<float>() : nullptr;
   float* yp = y.data_ptr<float>();

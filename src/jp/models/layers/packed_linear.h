@@ -10,6 +10,10 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/pimpl.h>
 
+#include <memory>
+
+#include "jp/models/layers/sft_kernels.h"
+
 namespace jp::models {
 
 // True when packed_linear() takes the packed kernel for these arguments: no autograd needed, CPU
@@ -22,6 +26,11 @@ bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w,
 // are split with at::parallel_for.
 torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w,
                             const torch::Tensor& b = {});
+
+// W [N, K] (CPU float, unit column stride, N % 16 == 0, N and K <= 1024) packed for the packed
+// GEMM kernels at best_isa(), from this thread's cache when still valid (see above). The pointer
+// stays valid however the cache changes later.
+std::shared_ptr<const kernels::PackedB> packed_weight(const torch::Tensor& w);
 
 // Entries in this thread's packed-weight cache (for tests).
 int64_t packed_weight_cache_size();

@@ -281,18 +281,14 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
 
   // Per-token terms, O(N D^2).
   const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
-  const auto w_c = w.contiguous();
-  const kernels::PackedB w_mem = kernels::pack_linear_weight(fptr(w_c), dm, de, w_c.size(1));
+  const auto w_mem = packed_weight(w.narrow(1, 0, de));  // W_e
   const auto recv =
       packed_linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
           .contiguous();                                                          // [R, D]
   const auto send = packed_linear(node_c, w.narrow(1, de + dm, dm)).contiguous();  // [N, D]
   const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();      // [R, H, D]
-  kernels::PackedB w_edge;
-  if (options_.update_edge()) {
-    const auto w_pe = edge_linear_->weight.contiguous();  // [D_e, D]
-    w_edge = kernels::pack_linear_weight(fptr(w_pe), de, dm, dm);
-  }
+  const auto w_edge =
+      options_.update_edge() ? packed_weight(edge_linear_->weight) : nullptr;  // W_pe [D_e, D]
 
   int64_t tile = tile_rows > 0 ? tile_rows : std::max<int64_t>(1, kTileBytes / (n * dm * 4));
   tile = std::min(tile, recv_rows);
@@ -304,10 +300,10 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   kt.send = fptr(send);
   kt.mem_gamma = fptr(memory_norm_->weight);
   kt.mem_beta = fptr(memory_norm_->bias);
-  kt.w_mem = &w_mem;
+  kt.w_mem = w_mem.get();
   kt.senders = n;
   if (options_.update_edge()) {
-    kt.w_edge = &w_edge;
+    kt.w_edge = w_edge.get();
     kt.edge_bias = fptr(edge_linear_->bias);
     kt.g_gamma = fptr(edge_norm_->weight);
     kt.g_beta = fptr(edge_norm_->bias);
