@@ -546,8 +546,11 @@ KernelIsa best_isa() {
   static const KernelIsa isa = [] {
 #ifdef JP_HAVE_ISA_VARIANTS
     __builtin_cpu_init();
+    // The features of x86-64-v4, the target the AVX-512 variants are compiled for.
     if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
-        __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq")) {
+        __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq") &&
+        __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx2") &&
+        __builtin_cpu_supports("fma")) {
       return KernelIsa::kAvx512;
     }
     if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return KernelIsa::kAvx2;
