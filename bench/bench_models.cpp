@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint_archive.h"
@@ -254,6 +255,29 @@ void register_threads() {
   }
 }
 
+// The fused forward with the packed kernels of each ISA this CPU has (kernels::set_active_isa):
+// what a CPU without AVX-512 would run, on this one.
+void register_isas() {
+  using jp::models::kernels::KernelIsa;
+  for (KernelIsa isa : {KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
+    if (!jp::models::kernels::isa_supported(isa)) continue;
+    for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {64, 64}}) {
+      const std::string name = std::string("BM_SimplForwardIsa/") +
+                               jp::models::kernels::isa_name(isa) + "/" + std::to_string(na) +
+                               "/" + std::to_string(nl);
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [isa, na = na, nl = nl](benchmark::State& state) {
+                                     jp::models::kernels::set_active_isa(isa);
+                                     run_forward(state, grid_scene(na, nl), FusionPath::kFused,
+                                                 kReferenceGridMs.at({na, nl}));
+                                     jp::models::kernels::reset_active_isa();
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
+  }
+}
+
 void register_scenes() {
   const auto dir = shared_dir() / "golden" / "scenes";
   std::error_code ec;
@@ -305,6 +329,7 @@ int main(int argc, char** argv) {
   (void)model();  // built outside InferenceMode, as the predictor builds its model
   register_grid();
   register_threads();
+  register_isas();
   register_scenes();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

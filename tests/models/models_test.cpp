@@ -8,6 +8,7 @@
 #include "jp/core/check.h"
 #include "jp/models/decoders/bezier.h"
 #include "jp/models/decoders/mlp_decoder.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "model_test_util.h"
 
@@ -84,6 +85,31 @@ TEST(SimplModelTest, FactorizedAndFusedPathsEqualReference) {
     auto other = random_batch({{na, nl}}, 99);
     EXPECT_GT(diff_outputs(ref, run(model, other, FusionPath::kReference)).trajectories, 1e-3);
   }
+}
+
+// The inference kernels (packed GEMMs, fused SFT, ActorNet kernels) of every ISA this CPU has,
+// against the same model with autograd on: then every Linear runs at::linear and ActorNet and the
+// SFT layers their ATen modules.
+TEST(SimplModelTest, InferenceKernelsOfEveryIsaEqualTheAutogradPath) {
+  auto model = make_model(11);
+  auto batch = random_batch({{5, 17}, {12, 30}}, 13);
+  model->set_fusion_path(FusionPath::kReference);
+  ModelOutput autograd_out;
+  {
+    torch::AutoGradMode grad(true);
+    autograd_out = model->forward(batch);
+    ASSERT_TRUE(autograd_out.trajectories.requires_grad());
+  }
+  for (auto isa : {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2,
+                   kernels::KernelIsa::kAvx512}) {
+    if (!kernels::isa_supported(isa)) continue;
+    SCOPED_TRACE(kernels::isa_name(isa));
+    kernels::set_active_isa(isa);
+    const auto fused = run(model, batch, FusionPath::kFused);
+    kernels::reset_active_isa();
+    EXPECT_LT(diff_outputs(autograd_out, fused).max(), 2e-5);
+  }
+  EXPECT_THROW(kernels::set_active_isa(static_cast<kernels::KernelIsa>(99)), std::exception);
 }
 
 TEST(SimplModelTest, FusedPathIndependentOfTileSize) {

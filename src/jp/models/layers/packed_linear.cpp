@@ -82,7 +82,8 @@ std::shared_ptr<const kernels::PackedB> packed_weight(const torch::Tensor& w) {
     if (e.storage.expired() || e.storage._unsafe_get_target() != storage) continue;
     if (e.data == data && e.offset == w.storage_offset() && e.n == w.size(0) && e.k == w.size(1) &&
         e.ldw == w.stride(0)) {
-      const bool valid = inference ? same_as_copy(w, e.copy) : e.version == w._version();
+      const bool valid = e.packed->isa == kernels::active_isa() &&
+                         (inference ? same_as_copy(w, e.copy) : e.version == w._version());
       if (!valid) refresh(e, w, inference);
       return e.packed;
     }

@@ -28,7 +28,7 @@ torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w,
                             const torch::Tensor& b = {});
 
 // W [N, K] (CPU float, unit column stride, N % 16 == 0, N and K <= 1024) packed for the packed
-// GEMM kernels at best_isa(), from this thread's cache when still valid (see above). The pointer
+// GEMM kernels at kernels::active_isa(), from this thread's cache when still valid (see above). The pointer
 // stays valid however the cache changes later.
 std::shared_ptr<const kernels::PackedB> packed_weight(const torch::Tensor& w);
 

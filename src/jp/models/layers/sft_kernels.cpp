@@ -1,6 +1,7 @@
 #include "jp/models/layers/sft_kernels.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <vector>
 
@@ -559,6 +560,22 @@ KernelIsa best_isa() {
   }();
   return isa;
 }
+
+namespace {
+std::atomic<int> active_isa_override{-1};
+}  // namespace
+
+KernelIsa active_isa() {
+  const int v = active_isa_override.load(std::memory_order_relaxed);
+  return v < 0 ? best_isa() : static_cast<KernelIsa>(v);
+}
+
+void set_active_isa(KernelIsa isa) {
+  JP_CHECK(isa_supported(isa), "set_active_isa: ", isa_name(isa), " is not supported by this CPU");
+  active_isa_override.store(static_cast<int>(isa), std::memory_order_relaxed);
+}
+
+void reset_active_isa() { active_isa_override.store(-1, std::memory_order_relaxed); }
 
 bool isa_supported(KernelIsa isa) { return static_cast<int>(isa) <= static_cast<int>(best_isa()); }
 

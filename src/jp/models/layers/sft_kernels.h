@@ -15,6 +15,12 @@ enum class KernelIsa { kGeneric, kAvx2, kAvx512 };
 KernelIsa best_isa();
 bool isa_supported(KernelIsa isa);
 const char* isa_name(KernelIsa isa);
+// The ISA new packings use: best_isa() unless set_active_isa() chose a narrower supported one
+// (process-wide; for tests and benchmarks that compare the variants end to end). Cached packed
+// weights of another ISA are repacked on their next use.
+KernelIsa active_isa();
+void set_active_isa(KernelIsa isa);
+void reset_active_isa();
 
 // The right-hand side of a GEMM, B [K, N] with N % 16 == 0, packed once into the column panels the
 // kernels of one ISA read (panel width 32 for AVX-512, 16 for AVX2, 8 otherwise; K-major within a
@@ -28,7 +34,7 @@ struct PackedB {
 // B = W^T for a Linear weight W [N, K] whose rows are `ldw` floats apart (a column slice of a
 // wider weight works: W = w + offset, ldw = the full row length).
 PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
-                           KernelIsa isa = best_isa());
+                           KernelIsa isa = active_isa());
 
 // C [M, N] = A [M, K] B (+ bias [N] on every row when bias is not null), A and C row-major and
 // contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
