@@ -321,17 +321,22 @@ JP_INLINE void vstore(float* p, V v) {
   __builtin_memcpy(p, &v, sizeof v);
 }
 
-template <class V, int MR, int NV>
+// kFused: the memory and edge epilogues run per row block, right after its GEMM (AVX-512). The
+// AVX2 tile, inlined into that loop, ran at half its GEMM speed (53 against 106 GFLOP/s: its
+// sixteen registers did not survive the surrounding code), so AVX2 and generic run each GEMM over
+// the whole tile and the epilogues after it.
+template <class V, int MR, int NV, bool Fused>
 struct Tile {
+  static constexpr bool kFused = Fused;
   using Vector = V;
   static constexpr int kRows = MR;
   static constexpr int kVecs = NV;
   static constexpr int kLanesPerVec = kVecLanes<V>;
   static constexpr int kPanel = NV * kVecLanes<V>;
 };
-using TileAvx512 = Tile<Vec16, 12, 2>;
-using TileAvx2 = Tile<Vec, 6, 2>;
-using TileGeneric = Tile<Vec, 4, 1>;
+using TileAvx512 = Tile<Vec16, 12, 2, true>;
+using TileAvx2 = Tile<Vec, 6, 2, false>;
+using TileGeneric = Tile<Vec, 4, 1, false>;
 static_assert(TileAvx2::kRows <= TileAvx512::kRows && TileGeneric::kRows <= TileAvx512::kRows);
 
 int64_t panel_width(KernelIsa isa) {
@@ -440,6 +445,21 @@ JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
   const int64_t de = t.w_mem->k;
   const int64_t dm = t.w_mem->n;
   const int64_t pairs = t.rows * t.senders;
+  if constexpr (!T::kFused) {
+    gemm_impl<T>(t.edge, pairs, *t.w_mem, nullptr, t.mem);
+    memory_block<V>(t.mem, 0, pairs, t.senders, t.recv, t.send, t.mem_gamma, t.mem_beta, dm,
+                    t.eps);
+    if (t.edge_pairs > 0) {
+      thread_local std::vector<float> g;
+      if (static_cast<int64_t>(g.size()) < t.edge_pairs * de) {
+        g.resize(static_cast<size_t>(t.edge_pairs * de));
+      }
+      gemm_impl<T>(t.mem, t.edge_pairs, *t.w_edge, nullptr, g.data());
+      edge_update_rows_impl<V>(g.data(), t.edge_bias, t.g_gamma, t.g_beta, t.edge, t.e_gamma,
+                               t.e_beta, t.edge_pairs, de, t.eps);
+    }
+    return;
+  }
   float* a_pad = block_scratch(0);
   float* c_pad = block_scratch(1);
   float* g_blk = block_scratch(2);
