@@ -5,6 +5,8 @@
 //   BM_CacheGet/<id>:       SceneDataset::get (tensor views over the mapped shard). Reference:
 //                           AV2Dataset.__getitem__ (pickle load + RPE).
 //   BM_CacheGetTouch/<id>:  get + reading every byte of the scene once (page-cache cost paid).
+//   BM_CacheGetVerify/<id>: decode with the record checksum checked (the first read of a record
+//                           in a process; BM_CacheGet is every later read).
 // Target (issue): >= 100x faster than the reference medians of ../shared/golden/timing.md
 // (process 178.89 ms, __getitem__ 1.15 ms). Counters: ref_ms and speedup vs the per-scenario
 // reference times below (copied from timing.md, same kind of 2-vCPU machine, 1 thread).
@@ -153,6 +155,22 @@ void BM_CacheGet(benchmark::State& state, size_t index, double reference_ms, boo
   set_counters(state, reference_ms, f.scenes[index].num_tokens());
 }
 
+// The cost of the record checksum (XXH3-64 over every byte of the record), paid on the first
+// read of a record in a process: the same decode as BM_CacheGet, with the check each time.
+void BM_CacheGetVerify(benchmark::State& state, size_t index) {
+  const Fixture& f = fixture();
+  const std::vector<uint8_t> record = jp::data::encode_cache_record(f.scenes[index]);
+  auto owner = std::make_shared<std::vector<uint8_t>>(record);
+  const c10::Storage storage = jp::data::storage_over(owner->data(), owner->size(), owner);
+  for (auto _ : state) {
+    auto scene = jp::data::decode_cache_record(storage, 0, owner->size(), "bench", 0, true);
+    benchmark::DoNotOptimize(scene);
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(owner->size()));
+  state.counters["record_kb"] = static_cast<double>(owner->size()) / 1024.0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -173,6 +191,8 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("BM_CacheGetTouch/" + id).c_str(), BM_CacheGet, i, ref.getitem,
                                  true)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_CacheGetVerify/" + id).c_str(), BM_CacheGetVerify, i)
         ->Unit(benchmark::kMicrosecond);
   }
   benchmark::RunSpecifiedBenchmarks();

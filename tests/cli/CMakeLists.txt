@@ -22,3 +22,10 @@ if(JP_WITH_TORCH)
   target_compile_definitions(distributed_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")
   add_dependencies(distributed_test jointpred)
 endif()
+if(JP_WITH_TORCH)
+  # Everyday workflows as a user runs them (issue: wrong results and lost work).
+  jp_add_test(workflows_test SOURCES workflows_test.cpp
+              DEPS jp::av2 jp::core nlohmann_json::nlohmann_json LABELS unit)
+  target_compile_definitions(workflows_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")
+  add_dependencies(workflows_test jointpred)
+endif()

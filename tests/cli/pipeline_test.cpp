@@ -55,8 +55,8 @@ TEST_F(Pipeline, TrainResumePredictEvaluate) {
   int epochs = 0;
   for (std::string line; std::getline(metrics, line);) {
     const auto j = nlohmann::json::parse(line);
-    EXPECT_EQ(j["epoch"].get<int>(), epochs);
     ++epochs;
+    EXPECT_EQ(j["epoch"].get<int>(), epochs);  // epochs count from 1 in files, as in logs
   }
   EXPECT_EQ(epochs, 2);
   // A run folder is not overwritten by accident.

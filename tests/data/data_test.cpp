@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 
+#include "jp/core/file_util.h"
 #include "jp/data/collate.h"
 #include "jp/data/flip_augmentation.h"
 #include "jp/data/scene_cache.h"
@@ -274,7 +276,8 @@ TEST(SceneCache, StaleVersionsAndOptionsAreRejected) {
   auto r2 = SceneDataset::open(dir);
   ASSERT_FALSE(r2);
   EXPECT_NE(r2.error().find("shard_00000.jps"), std::string::npos) << r2.error();
-  EXPECT_NE(r2.error().find("format version 8"), std::string::npos) << r2.error();
+  EXPECT_NE(r2.error().find("format version " + std::to_string(old_version)), std::string::npos)
+      << r2.error();
   EXPECT_NE(r2.error().find("stale cache"), std::string::npos) << r2.error();
   // A manifest of another format version.
   const fs::path manifest = dir / kCacheManifestName;
@@ -283,7 +286,8 @@ TEST(SceneCache, StaleVersionsAndOptionsAreRejected) {
     std::ifstream in(manifest);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  const auto at = text.find("\"format_version\": 1");
+  const std::string current = "\"format_version\": " + std::to_string(kCacheFormatVersion);
+  const auto at = text.find(current);
   ASSERT_NE(at, std::string::npos);
   text.replace(at, 19, "\"format_version\": 0");
   std::ofstream(manifest) << text;
@@ -314,10 +318,11 @@ TEST(SceneCache, TruncatedShardAndMissingManifestAreNamed) {
 TEST(SceneCache, CorruptRecordsAreErrorsNotCrashes) {
   const scene::SimplScene scene = synthetic_scene(0);
   std::vector<uint8_t> bytes = encode_cache_record(scene);
+  // The structural checks, with the checksum off (it would catch each of these first).
   const auto decode = [](const std::vector<uint8_t>& data, size_t size, int64_t record) {
     auto owner = std::make_shared<std::vector<uint8_t>>(data);
     return decode_cache_record(storage_over(owner->data(), owner->size(), owner), 0, size, "rec",
-                               record);
+                               record, /*verify=*/false);
   };
   auto ok = decode(bytes, bytes.size(), 0);
   ASSERT_TRUE(ok) << ok.error();
@@ -335,6 +340,53 @@ TEST(SceneCache, CorruptRecordsAreErrorsNotCrashes) {
   auto r3 = decode(bad, bad.size(), 3);
   ASSERT_FALSE(r3);
   EXPECT_NE(r3.error().find("corrupt record meta"), std::string::npos) << r3.error();
+}
+
+// Every record carries a checksum: one flipped bit anywhere in it (header fields, meta data,
+// any array: a mantissa bit that would train on silently, an exponent bit that ends in NaN) is
+// an error naming the record, never a decoded scene.
+TEST(SceneCache, ChecksumCatchesEveryFlippedBit) {
+  const std::vector<uint8_t> bytes = encode_cache_record(synthetic_scene(0));
+  ASSERT_TRUE(verify_cache_record(bytes.data(), bytes.size()));
+  const auto decode = [](const std::vector<uint8_t>& data) {
+    auto owner = std::make_shared<std::vector<uint8_t>>(data);
+    return decode_cache_record(storage_over(owner->data(), owner->size(), owner), 0, owner->size(),
+                               "rec", 7);
+  };
+  int checked = 0;
+  for (size_t at = 0; at < bytes.size(); at += std::max<size_t>(1, bytes.size() / 997)) {
+    for (const int bit : {0, 5, 7}) {
+      std::vector<uint8_t> flipped = bytes;
+      flipped[at] ^= static_cast<uint8_t>(1u << bit);
+      EXPECT_FALSE(verify_cache_record(flipped.data(), flipped.size())) << at << ":" << bit;
+      auto decoded = decode(flipped);
+      EXPECT_FALSE(decoded) << "byte " << at << " bit " << bit;
+      if (!decoded) {
+        EXPECT_EQ(decoded.error().find("rec: record 7: "), 0u) << decoded.error();
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 2000);
+  auto intact = decode(bytes);
+  ASSERT_TRUE(intact) << intact.error();
+}
+
+TEST(SceneCache, AFlippedBitInAShardFailsEveryReadOfThatRecord) {
+  const fs::path dir = write_cache({synthetic_scene(0), synthetic_scene(1)});
+  const fs::path shard = dir / "shard_00000.jps";
+  std::vector<uint8_t> bytes = jp::read_file_bytes(shard).value();
+  bytes[bytes.size() - 200] ^= 0x10;  // inside the last record's arrays
+  ASSERT_TRUE(jp::write_file_atomic(shard, bytes));
+  auto dataset = SceneDataset::open(dir);
+  ASSERT_TRUE(dataset) << dataset.error();
+  EXPECT_TRUE(dataset->get(0));
+  for (int attempt = 0; attempt < 2; ++attempt) {  // not marked verified after a failure
+    auto bad = dataset->get(1);
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().find(shard.string() + ": record 1: checksum mismatch"), std::string::npos)
+        << bad.error();
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // `jointpred render` and `jointpred plot-run` as a user runs them, on synthetic scenario files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <sys/wait.h>
 
 #include <array>
@@ -55,18 +57,30 @@ TEST_F(RenderCli, DrawsSceneWithPredictions) {
   EXPECT_TRUE(std::filesystem::exists(dir_ / "best.svg"));
 }
 
-TEST_F(RenderCli, EmptyPredictionFileStillDrawsTheScene) {
-  for (const std::string content : {"", "[]\n"}) {
-    ASSERT_TRUE(jp::write_file_atomic(dir_ / "empty.json", content));
-    const auto fig = dir_ / "scene.png";
+TEST_F(RenderCli, EmptyForecastListStillDrawsTheScene) {
+  ASSERT_TRUE(jp::write_file_atomic(dir_ / "empty.json", "[]\n"));
+  const auto fig = dir_ / "scene.png";
+  const auto r = run("render " + data() + " --predictions " + (dir_ / "empty.json").string() +
+                     " --out " + fig.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto png = jp::testing::decode_png(fig);
+  ASSERT_TRUE(png);
+  EXPECT_EQ(png->width, 1600);
+  EXPECT_EQ(png->height, 1000);
+}
+
+// A 0-byte (or blank) predictions file is not a forecast file: one line, no figure.
+TEST_F(RenderCli, ZeroBytePredictionFileIsOneLineError) {
+  for (const std::string content : {"", " \n\n"}) {
+    ASSERT_TRUE(jp::write_file_atomic(dir_ / "zero.json", content));
+    const auto fig = dir_ / "zero.png";
     std::filesystem::remove(fig);
-    const auto r = run("render " + data() + " --predictions " + (dir_ / "empty.json").string() +
+    const auto r = run("render " + data() + " --predictions " + (dir_ / "zero.json").string() +
                        " --out " + fig.string());
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    const auto png = jp::testing::decode_png(fig);
-    ASSERT_TRUE(png);
-    EXPECT_EQ(png->width, 1600);
-    EXPECT_EQ(png->height, 1000);
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("zero.json: empty file"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(fig));
   }
 }
 

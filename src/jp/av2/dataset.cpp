@@ -131,14 +131,19 @@ Expected<DatasetIndex> discover_dataset(const fs::path& root) {
   return index;
 }
 
+Expected<Scenario> load_scenario_file(const ScenarioFiles& files) {
+  JP_ASSIGN_OR_RETURN(Scenario scenario, Scenario::load(files.scenario_path));
+  if (scenario.scenario_id != files.scenario_id) {
+    return Error{files.scenario_path.string() + ": scenario_id '" + scenario.scenario_id +
+                 "' does not match the file name"};
+  }
+  return scenario;
+}
+
 Expected<LoadedScenario> load_scenario(const ScenarioFiles& files) {
   LoadedScenario loaded;
   loaded.files = files;
-  JP_ASSIGN_OR_RETURN(loaded.scenario, Scenario::load(files.scenario_path));
-  if (loaded.scenario.scenario_id != files.scenario_id) {
-    return Error{files.scenario_path.string() + ": scenario_id '" + loaded.scenario.scenario_id +
-                 "' does not match the file name"};
-  }
+  JP_ASSIGN_OR_RETURN(loaded.scenario, load_scenario_file(files));
   JP_ASSIGN_OR_RETURN(loaded.map, StaticMap::load(files.map_path));
   if (loaded.map.lane_segments().empty()) {
     return Error{files.map_path.string() + ": map has no lane segments"};

@@ -44,5 +44,7 @@ struct LoadedScenario {
 
 // Loads both files and checks that the scenario id in the parquet matches the file names.
 Expected<LoadedScenario> load_scenario(const ScenarioFiles& files);
+// The scenario file alone (no map), with the same id check: what `eval` reads ground truth from.
+Expected<Scenario> load_scenario_file(const ScenarioFiles& files);
 
 }  // namespace jp::av2

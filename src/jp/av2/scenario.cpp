@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <string_view>
 #include <unordered_map>
 
@@ -11,6 +12,31 @@
 namespace jp::av2 {
 
 namespace {
+
+// A short form of a value for messages: 4312.5, 1e+80.
+std::string bound_text(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.6g", v);
+  return buffer;
+}
+
+// Which physical bound of av2/types.h a state breaks; empty when none.
+std::string out_of_bounds(const ObjectState& s) {
+  if (std::abs(s.x_W) > kMaxAbsCoordinate_m || std::abs(s.y_W) > kMaxAbsCoordinate_m) {
+    return "position (" + bound_text(s.x_W) + ", " + bound_text(s.y_W) +
+           ") out of bounds (|x|, |y| <= 1e9 m)";
+  }
+  const double speed = std::hypot(s.vx_W, s.vy_W);
+  if (speed > kMaxSpeed_mps) {
+    return "velocity (" + bound_text(s.vx_W) + ", " + bound_text(s.vy_W) + ") m/s out of bounds "
+           "(speed <= 343 m/s)";
+  }
+  if (std::abs(s.heading_W) > kMaxAbsHeading_rad) {
+    return "heading " + bound_text(s.heading_W) + " rad out of bounds (|heading| <= 2 pi)";
+  }
+  return "";
+}
+
 
 using io::Column;
 using io::ParquetFile;
@@ -203,6 +229,10 @@ Expected<Scenario> load_from_file(const ParquetFile& file) {
       return Error{row_text(row) + " (track " + std::string(id) + ", timestep " +
                    std::to_string(step) + "): non-finite position, heading or velocity"};
     }
+    if (std::string bad = out_of_bounds(state); !bad.empty()) {
+      return Error{row_text(row) + " (track " + std::string(id) + ", timestep " +
+                   std::to_string(step) + "): " + bad};
+    }
 
     auto [it, inserted] = track_index.try_emplace(id, tracks.size());
     if (inserted) {
@@ -265,6 +295,21 @@ Expected<Scenario> load_from_file(const ParquetFile& file) {
   if (focal->category != TrackCategory::kFocalTrack || focal_count != 1) {
     return Error{"focal track " + scenario.focal_track_id + " has category " +
                  std::to_string(static_cast<int>(focal->category)) + ", expected 3"};
+  }
+  // Every position within kMaxScenarioExtent_m of the focal track's current position (its first
+  // one when it has none at the current step).
+  const ObjectState* anchor = focal->state_at(kCurrentStep);
+  if (anchor == nullptr) anchor = &focal->states.front();
+  for (const Track& track : tracks) {
+    for (const ObjectState& state : track.states) {
+      const double distance = std::hypot(state.x_W - anchor->x_W, state.y_W - anchor->y_W);
+      if (distance > kMaxScenarioExtent_m) {
+        return Error{"track " + track.track_id + ", timestep " + std::to_string(state.timestep) +
+                     ": position (" + bound_text(state.x_W) + ", " + bound_text(state.y_W) +
+                     ") lies " + bound_text(distance) + " m from the focal track (more than " +
+                     bound_text(kMaxScenarioExtent_m) + " m: a corrupt value)"};
+      }
+    }
   }
   return scenario;
 }

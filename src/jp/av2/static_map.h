@@ -19,9 +19,7 @@ namespace jp::av2 {
 inline constexpr int kNumCenterlinePoints = 10;
 // StaticMap::load refuses larger files (real maps are 40-190 KB).
 inline constexpr uint64_t kMaxMapFileBytes = uint64_t{256} << 20;
-// The parser rejects coordinates of larger magnitude. AV2 city frames span a few km; the bound
-// keeps every squared distance of the centerline maths finite (no overflow to inf/NaN).
-inline constexpr double kMaxAbsCoordinate_m = 1e9;
+// The parser rejects coordinates of magnitude above kMaxAbsCoordinate_m (types.h).
 
 struct Point3 {
   double x = 0.0;

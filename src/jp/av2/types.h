@@ -14,6 +14,20 @@ inline constexpr int kNumFutureSteps = 60;    // timesteps 50..109
 inline constexpr int kCurrentStep = kNumObservedSteps - 1;
 inline constexpr double kStepHz = 10.0;
 
+// Physical bounds of the values in AV2 files, checked when a scenario, a map or a forecast is
+// read: a value past them is a corrupt file (one flipped exponent bit turns 4312.5 m into
+// 1e80 m), never a position, so the file is rejected with the row and the cause. The same
+// rules hold for the ground truth that `eval` reads.
+// |x|, |y|: AV2 city frames span a few km; the bound keeps every squared distance finite.
+inline constexpr double kMaxAbsCoordinate_m = 1e9;
+// One scenario is 11 s of one place (a radius of ~150 m around the focal track): every position
+// lies within this distance of the focal track's current (or first) position.
+inline constexpr double kMaxScenarioExtent_m = 1e5;
+// |(vx, vy)|: nothing on a road moves faster than sound.
+inline constexpr double kMaxSpeed_mps = 343.0;
+// |heading|: AV2 writes headings in [-pi, pi]; any angle in [-2 pi, 2 pi] is accepted.
+inline constexpr double kMaxAbsHeading_rad = 6.283185307179586 + 1e-6;
+
 enum class ObjectType : uint8_t {
   kVehicle,
   kPedestrian,

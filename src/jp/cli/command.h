@@ -15,11 +15,21 @@ struct Command {
   std::function<int()> run;  // returns the process exit code
 };
 
-// Thrown by a command for a data-driven failure; main prints "jointpred: <message>", exits 1.
+// Thrown by a command for a data-driven failure; main prints "jointpred: <message>" and exits
+// with `exit_code` (1; 128 + signal for a run stopped by SIGINT / SIGTERM).
 class CommandError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit CommandError(const std::string& message, int exit_code = 1)
+      : std::runtime_error(message), exit_code_(exit_code) {}
+  int exit_code() const { return exit_code_; }
+
+ private:
+  int exit_code_ = 1;
 };
+
+// The error of a failed long-running step: with a pending SIGINT / SIGTERM
+// (core/interrupt.h) the exit code is 128 + the signal, else 1.
+CommandError run_error(const std::string& message);
 
 // Each commands/<name>.cpp defines one of these.
 Command add_inspect_command(CLI::App& root);

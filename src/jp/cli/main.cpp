@@ -6,7 +6,17 @@
 
 #include "jp/cli/command.h"
 #include "jp/core/check.h"
+#include "jp/core/interrupt.h"
 #include "jp/core/log.h"
+
+namespace jp::cli {
+
+CommandError run_error(const std::string& message) {
+  const int signal = interrupt_signal();
+  return CommandError(message, signal != 0 ? 128 + signal : 1);
+}
+
+}  // namespace jp::cli
 
 int main(int argc, char** argv) {
   CLI::App root{"jointpred: scene-consistent (joint) motion prediction on Argoverse 2"};
@@ -57,7 +67,7 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const jp::cli::CommandError& e) {
     std::fprintf(stderr, "jointpred: %s\n", e.what());
-    return 1;
+    return e.exit_code();
   } catch (const jp::ContractError& e) {
     std::fprintf(stderr, "jointpred: internal error: %s\n", e.what());
     return 3;

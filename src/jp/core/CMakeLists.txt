@@ -1,3 +1,3 @@
 jp_add_library(core
-  SOURCES log.cpp file_util.cpp malloc_tuning.cpp progress.cpp threads.cpp
+  SOURCES log.cpp dir_lock.cpp file_util.cpp interrupt.cpp malloc_tuning.cpp progress.cpp threads.cpp
   PUBLIC_DEPS spdlog::spdlog Threads::Threads ${CMAKE_DL_LIBS})

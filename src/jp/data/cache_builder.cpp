@@ -113,27 +113,43 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
   return summary;
 }
 
+Expected<std::filesystem::path> prepare_cache(const std::filesystem::path& source,
+                                              const std::filesystem::path& cache, int threads) {
+  namespace fs = std::filesystem;
+  if (is_scene_cache(source)) return source;
+  std::error_code ec;
+  if (!fs::is_directory(source, ec)) return Error(source.string() + ": no such data folder");
+  if (is_scene_cache(cache)) return cache;  // preprocessed by an earlier (resumed) run
+  auto index = av2::discover_dataset(source);
+  if (!index) return Error(index.error());
+  CacheBuildOptions options;
+  options.threads = threads > 0 ? threads : 0;
+  log::info("preprocessing {} scenarios of {} into {}", index->scenarios.size(), source.string(),
+            cache.string());
+  auto built = build_scene_cache(*index, cache, options);
+  if (!built) return Error(built.error());
+  if (built->scenes == 0) return Error(source.string() + ": no usable scenario");
+  log::info("{} scenes cached, {} skipped", built->scenes, built->skipped.size());
+  return cache;
+}
+
 Expected<std::filesystem::path> prepare_split_cache(const std::filesystem::path& data,
                                                     const std::string& split,
                                                     const std::filesystem::path& cache_root,
                                                     int threads) {
   namespace fs = std::filesystem;
-  if (is_scene_cache(data / split)) return data / split;
   std::error_code ec;
-  if (!fs::is_directory(data / split, ec)) return fs::path();
-  const fs::path cache = cache_root / split;
-  if (is_scene_cache(cache)) return cache;  // preprocessed by an earlier (resumed) run
-  auto index = av2::discover_dataset(data / split);
-  if (!index) return Error(index.error());
-  CacheBuildOptions options;
-  options.threads = threads > 0 ? threads : 0;
-  log::info("preprocessing {} scenarios of {} into {}", index->scenarios.size(),
-            (data / split).string(), cache.string());
-  auto built = build_scene_cache(*index, cache, options);
-  if (!built) return Error(built.error());
-  if (built->scenes == 0) return Error((data / split).string() + ": no usable scenario");
-  log::info("{} scenes cached, {} skipped", built->scenes, built->skipped.size());
-  return cache;
+  if (!is_scene_cache(data / split) && !fs::is_directory(data / split, ec)) return fs::path();
+  return prepare_cache(data / split, cache_root / split, threads);
+}
+
+std::vector<std::string> tree_splits(const std::filesystem::path& data) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const char* split : kSplitNames) {
+    if (std::filesystem::is_directory(data / split, ec)) out.emplace_back(split);
+  }
+  return out;
 }
 
 }  // namespace jp::data

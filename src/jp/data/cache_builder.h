@@ -65,6 +65,16 @@ Expected<CacheBuildSummary> build_scene_cache(const av2::DatasetIndex& index,
 // True when `dir` holds a complete cache (its manifest exists).
 bool is_scene_cache(const std::filesystem::path& dir);
 
+// The scene cache of `source`: `source` itself when it is a scene cache, else the AV2 folder
+// `source` preprocessed once into `cache` (reused when already there).
+Expected<std::filesystem::path> prepare_cache(const std::filesystem::path& source,
+                                              const std::filesystem::path& cache, int threads);
+
+// The split folders of an AV2 tree or cache root, in this order.
+inline constexpr const char* kSplitNames[] = {"train", "val", "test"};
+// The split folders (of kSplitNames) that `data` holds; empty when it is not a tree.
+std::vector<std::string> tree_splits(const std::filesystem::path& data);
+
 // The scene cache of split `split` of `data`: `data/split` itself when it is a cache, else the
 // AV2 split `data/split` preprocessed once into `cache_root/split` (reused when already there).
 // An empty path when `data` has no such split.

@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <cstddef>
 #include <bit>
 #include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <xxhash.h>
 
+#include "jp/core/dir_lock.h"
 #include "jp/core/file_util.h"
 #include "jp/core/hash.h"
 #include "jp/scene/feature_layout.h"
@@ -45,9 +49,20 @@ struct RecordHeader {
   int32_t lane_nodes;
   uint32_t has_future;
   uint32_t num_scored;
-  uint8_t reserved[20];
+  uint8_t reserved0[4];
+  uint64_t checksum;  // record_checksum(): XXH3-64 of the header before it and all bytes after it
+  uint8_t reserved[8];
 };
 static_assert(sizeof(RecordHeader) == 64);
+static_assert(offsetof(RecordHeader, checksum) == 48);
+
+// The checksum of a record: XXH3-64 of everything but the checksum field itself (the header's
+// first 48 bytes seed the hash of the bytes after the header; the header's last 8 bytes are
+// reserved zeros and covered through the record size check).
+uint64_t record_checksum(const uint8_t* record, size_t size) {
+  const uint64_t head = XXH3_64bits(record, offsetof(RecordHeader, checksum));
+  return XXH3_64bits_withSeed(record + sizeof(RecordHeader), size - sizeof(RecordHeader), head);
+}
 
 size_t align_up(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
 
@@ -226,7 +241,6 @@ std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   header.lane_nodes = static_cast<int32_t>(P);
   header.has_future = s.has_future ? 1 : 0;
   header.num_scored = static_cast<uint32_t>(s.scored_actor_indices.size());
-  std::memcpy(out.data(), &header, sizeof(header));
   if (!meta.empty()) std::memcpy(out.data() + sizeof(header), meta.data(), meta.size());
 
   const auto& sec = layout.sections;
@@ -257,6 +271,10 @@ std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   put_section(out, sec[kYawLossMask], s.yaw_loss_mask.data(), s.yaw_loss_mask.size());
   put_section(out, sec[kLaneTokenSegment], s.lane_token_segment.data(),
               s.lane_token_segment.size());
+  // The header last, with the checksum over everything else.
+  std::memcpy(out.data(), &header, sizeof(header));
+  header.checksum = record_checksum(out.data(), out.size());
+  std::memcpy(out.data(), &header, sizeof(header));
   return out;
 }
 
@@ -289,8 +307,15 @@ c10::Storage storage_over(const uint8_t* data, size_t size, std::shared_ptr<cons
                       /*allocator=*/nullptr, /*resizable=*/false);
 }
 
+bool verify_cache_record(const uint8_t* record, size_t size) {
+  if (size < sizeof(RecordHeader)) return false;
+  RecordHeader header;
+  std::memcpy(&header, record, sizeof(header));
+  return header.checksum == record_checksum(record, size);
+}
+
 Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t offset, size_t size,
-                                           std::string_view what, int64_t record) {
+                                           std::string_view what, int64_t record, bool verify) {
   using namespace scene;
   const auto fail = [&](const std::string& cause) {
     return Error{std::string(what) + ": record " + std::to_string(record) + ": " + cause};
@@ -315,6 +340,10 @@ Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t off
   }
   const RecordLayout layout = record_layout(na, nl, H, F, P, header.meta_bytes);
   if (layout.total != size) return fail("record size disagrees with its dimensions");
+  if (verify && header.checksum != record_checksum(data, size)) {
+    return fail("checksum mismatch (the record's bytes changed since it was written: a corrupt "
+                "disk or copy; re-run `jointpred preprocess`)");
+  }
 
   SceneTensors out;
   out.has_future = header.has_future != 0;
@@ -412,7 +441,8 @@ Expected<CacheShard> CacheShard::open(const std::filesystem::path& path,
     shard.index_[r] = {entry[0], entry[1]};
   }
   shard.options_hash_ = header.options_hash;
-  shard.name_ = path.filename().string();
+  shard.name_ = path.string();
+  shard.verified_ = std::make_shared<std::vector<std::atomic<uint8_t>>>(header.num_records);
   shard.storage_ = storage_over(file->data(), file->size(), file);
   shard.file_ = std::move(file);
   return shard;
@@ -422,20 +452,28 @@ Expected<SceneTensors> CacheShard::record(int64_t index) const {
   JP_CHECK(index >= 0 && index < num_records(), "CacheShard::record: index ", index,
            " out of range [0, ", num_records(), ")");
   const auto [offset, bytes] = index_[index];
-  return decode_cache_record(storage_, offset, bytes, name_, index);
+  // The checksum is verified on the first read of each record in this process (every epoch
+  // after the first reads verified records); a failure is returned every time.
+  std::atomic<uint8_t>& verified = (*verified_)[static_cast<size_t>(index)];
+  const bool verify = verified.load(std::memory_order_acquire) == 0;
+  auto decoded = decode_cache_record(storage_, offset, bytes, name_, index, verify);
+  if (decoded && verify) verified.store(1, std::memory_order_release);
+  return decoded;
 }
 
 Expected<std::unique_ptr<CacheWriter>> CacheWriter::create(const std::filesystem::path& dir,
                                                            const scene::SceneOptions& options,
                                                            int64_t total, int scenes_per_shard) {
   JP_CHECK(total >= 0 && scenes_per_shard > 0, "CacheWriter: bad total or shard size");
+  // One writer per cache: a second one is refused before anything is written.
+  JP_ASSIGN_OR_RETURN(DirLock lock, DirLock::acquire(dir, "scene cache"));
+  remove_stale_temp_files(dir);
   std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Error{dir.string() + ": cannot create the cache folder (" + ec.message() + ")"};
   std::filesystem::remove(dir / kCacheManifestName, ec);
   if (ec)
     return Error{(dir / kCacheManifestName).string() + ": cannot remove (" + ec.message() + ")"};
   std::unique_ptr<CacheWriter> writer(new CacheWriter());
+  writer->lock_ = std::move(lock);
   writer->dir_ = dir;
   writer->options_hash_ = cache_options_hash(options);
   writer->options_text_ = options.to_string();

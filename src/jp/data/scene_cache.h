@@ -22,11 +22,16 @@
 //                               rpe[5,N,N] pos_fut[Na,F,2] ang_fut[Na,F,2] vel_fut[Na,F,2]
 //                             | i16 pad_fut[Na,F] | u8 train_mask[Na] yaw_loss_mask[Na]
 //                             | i64 lane_token_segment[Nl]
+// Every record header holds an XXH3-64 checksum of the record (header fields and all array
+// bytes), verified the first time a process reads the record: a flipped bit anywhere in a
+// record's data is an error naming the shard and the record, never silently wrong numbers.
+// A writer holds DirLock on the cache folder: a second concurrent writer is refused.
 // A reader rejects: another magic, another format version or options hash (stale cache, with a
 // message saying so), a file shorter than its header says (truncated), an index or record that
 // points outside the file, a record whose sizes disagree with its dimensions.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -36,6 +41,7 @@
 #include <string_view>
 #include <vector>
 
+#include "jp/core/dir_lock.h"
 #include "jp/core/status.h"
 #include "jp/data/mapped_file.h"
 #include "jp/data/scene_tensors.h"
@@ -44,7 +50,8 @@
 
 namespace jp::data {
 
-inline constexpr uint32_t kCacheFormatVersion = 1;
+// 2: every record carries an XXH3-64 checksum, verified on its first read.
+inline constexpr uint32_t kCacheFormatVersion = 2;
 inline constexpr char kCacheManifestName[] = "manifest.json";
 
 // The cache key of the scene options: SceneOptions::hash() (every field that changes the data).
@@ -73,6 +80,8 @@ class CacheShard {
   std::string name_;      // file name for errors
   std::vector<std::pair<uint64_t, uint64_t>> index_;  // (offset, bytes)
   uint64_t options_hash_ = 0;
+  // Per record: checksum verified in this process (shared by copies of the shard).
+  std::shared_ptr<std::vector<std::atomic<uint8_t>>> verified_;
 };
 
 // A CPU byte storage over [data, data + size) that keeps `owner` alive as long as any tensor
@@ -80,9 +89,13 @@ class CacheShard {
 c10::Storage storage_over(const uint8_t* data, size_t size, std::shared_ptr<const void> owner);
 
 // Decodes the record at [offset, offset + size) of `bytes`; the tensors view the storage.
-// Errors are prefixed with `what` (e.g. "shard_00003.jps") and the record number.
+// Errors are prefixed with `what` (e.g. "shard_00003.jps") and the record number. `verify`
+// checks the record's checksum first.
 Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t offset, size_t size,
-                                           std::string_view what, int64_t record = 0);
+                                           std::string_view what, int64_t record = 0,
+                                           bool verify = true);
+// True when the record's checksum matches its bytes (benchmarks measure this cost alone).
+bool verify_cache_record(const uint8_t* record, size_t size);
 
 // Writes a cache from scenes offered in any order by any number of threads. The scenes are
 // numbered 0..total-1 (e.g. the discovered scenario order); shard k holds the successful ones of
@@ -115,6 +128,7 @@ class CacheWriter {
   Status offer(int64_t sequence, std::vector<uint8_t> record, const Skipped* skipped);
   Status write_shard(int64_t shard, std::vector<std::vector<uint8_t>> records);
 
+  DirLock lock_;  // held until the writer is destroyed
   std::filesystem::path dir_;
   uint64_t options_hash_ = 0;
   std::string options_text_;

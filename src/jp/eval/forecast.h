@@ -51,7 +51,7 @@ struct ForecastChecks {
   std::optional<int> num_worlds;      // required K (e.g. 6); any K >= 1 when unset
   int num_steps = kNumFutureSteps;    // required T
   bool require_gt = false;            // ground truth must be present
-  double max_abs_coordinate_m = 1e9;  // |x|, |y| bound (finite, no absurd values)
+  double max_abs_coordinate_m = av2::kMaxAbsCoordinate_m;  // |x|, |y| (av2/types.h)
 };
 
 // Checks shapes, finiteness, probabilities (each in [0, 1], sum 1 within numpy.isclose's

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/av2/dataset.h"
+#include "jp/core/dir_lock.h"
 #include "jp/core/file_util.h"
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
@@ -334,28 +335,50 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
 Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   if (options.models.empty()) return Error("experiment: no models given");
   if (options.num_worlds < 1) return Error("experiment: K must be >= 1");
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = models::resolve_threads(options.threads);
   models::set_num_threads(threads);
   // Every configuration first, so that a typo fails before hours of training.
   std::vector<train::TrainConfig> configs;
   for (const auto& name : options.models) {
-    const fs::path file = options.config_dir / (name + ".yaml");
-    std::error_code ec;
-    if (!fs::is_regular_file(file, ec)) {
-      return Error("experiment: model '" + name + "': no configuration " + file.string());
+    // An explicit folder must hold the file; by default the paper configurations are the ones
+    // embedded in the binary (train/embedded_configs.h), found from any working directory.
+    std::string file = "paper/" + name;
+    if (!options.config_dir.empty()) {
+      file = (options.config_dir / (name + ".yaml")).string();
+      std::error_code ec;
+      if (!fs::is_regular_file(file, ec)) {
+        return Error("experiment: model '" + name + "': no configuration " + file);
+      }
     }
-    std::vector<std::string> files = {file.string()};
+    std::vector<std::string> files = {file};
     if (!options.overlay.empty()) files.push_back(options.overlay.string());
     auto overrides = options.overrides;
     overrides.push_back("run.threads=" + std::to_string(threads));
     JP_ASSIGN_OR_RETURN(auto config, train::load_train_config_layers(files, overrides));
     configs.push_back(config);
   }
+  // One experiment per results folder; its runs are locked again by their trainers.
+  JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(options.out, "experiment folder"));
+  remove_stale_temp_files(options.out);
   std::error_code ec;
-  fs::create_directories(options.out, ec);
-  if (ec) return Error(options.out.string() + ": cannot create: " + ec.message());
+  const fs::path val_data = options.data / "val";
+  if (!fs::is_directory(val_data, ec) || data::is_scene_cache(val_data)) {
+    return Error(val_data.string() + ": evaluation needs the AV2 scenario files of the val split");
+  }
+  JP_ASSIGN_OR_RETURN(auto timing_scenes, load_timing_scenes(val_data, options.max_timing_scenes));
+  {
+    // The Table II fit needs >= 3 scenes of varied size: found out now, not after the training.
+    std::vector<eval::TimingSample> design;
+    for (const auto& s : timing_scenes) {
+      design.push_back({static_cast<double>(s.scene.num_actors()),
+                        static_cast<double>(s.scene.num_lanes()), 0.0});
+    }
+    if (auto fit = eval::fit_timing(design); !fit) {
+      return Error("experiment: the " + std::to_string(timing_scenes.size()) +
+                   " timing scenes cannot give Table II (" + fit.error() +
+                   "); raise --timing-scenes (0: every validation scene)");
+    }
+  }
   JP_ASSIGN_OR_RETURN(const fs::path train_cache,
                       data::prepare_split_cache(options.data, "train", options.out / "cache", threads));
   JP_ASSIGN_OR_RETURN(const fs::path val_cache,
@@ -363,11 +386,6 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   if (train_cache.empty() || val_cache.empty()) {
     return Error(options.data.string() + ": needs train/ and val/ splits");
   }
-  const fs::path val_data = options.data / "val";
-  if (!fs::is_directory(val_data, ec) || data::is_scene_cache(val_data)) {
-    return Error(val_data.string() + ": evaluation needs the AV2 scenario files of the val split");
-  }
-  JP_ASSIGN_OR_RETURN(auto timing_scenes, load_timing_scenes(val_data, options.max_timing_scenes));
 
   ExperimentResult result;
   result.markdown = options.out / "tables.md";

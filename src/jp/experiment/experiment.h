@@ -2,9 +2,10 @@
 // validation split with the AV2 multi-world metrics (Table I), measure its inference time per
 // scene and fit T = g0 + ga N_a + gl N_l (Table II), and write both tables as Markdown and JSON.
 //
-// Model names are configuration files `<config_dir>/<name>.yaml` (configs/paper/ holds the six
-// paper models under the names of kPaperModels); an overlay file (e.g. configs/study/cpu.yaml)
-// and --set overrides apply on top of each. Runs live in <out>/runs/<name>; a finished run is
+// Model names are configurations: by default the six paper models of configs/paper/ embedded in
+// the binary (train/embedded_configs.h; found from any folder), or files `<config_dir>/<name>.yaml`;
+// an overlay (a file, or an embedded name such as study/cpu) and --set overrides apply on top of
+// each. The results folder is locked (one experiment writes it at a time). Runs live in <out>/runs/<name>; a finished run is
 // loaded instead of retrained, an unfinished one resumed (its stored configuration must equal the
 // requested one). Evaluation uses each run's last checkpoint (the validation split also selects
 // best.ckpt, so scoring best.ckpt on it would be optimistic). Table I starts with a
@@ -36,10 +37,10 @@ struct ExperimentOptions {
   std::vector<std::string> models;      // configuration names
   std::filesystem::path data;           // AV2 tree (or cache root) with train/ and val/
   std::filesystem::path out;            // results folder
-  std::filesystem::path config_dir = "configs/paper";
+  std::filesystem::path config_dir;      // empty: the embedded configs/paper/
   std::filesystem::path overlay;        // optional YAML applied on top of every model's config
   std::vector<std::string> overrides;   // key=value, after the overlay
-  int threads = 0;                      // torch + OpenBLAS threads; 0: all cores
+  int threads = 1;                      // torch + OpenBLAS threads; 0: all cores
   int num_worlds = 6;                   // K
   int sample_repeats = 3;               // generative models: evaluations with seeds 0..n-1
   int64_t max_timing_scenes = 0;        // scenes timed per model; 0: every validation scene

@@ -4,7 +4,9 @@
 #include <ATen/Parallel.h>
 #include <c10/util/Exception.h>
 
+#include <algorithm>
 #include <mutex>
+#include <thread>
 
 #include "jp/core/check.h"
 #include "jp/core/log.h"
@@ -28,6 +30,11 @@ void prime_blas() {
 }
 
 }  // namespace
+
+int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 void set_num_threads(int threads) {
   JP_CHECK(threads >= 1, "set_num_threads: threads must be >= 1, got ", threads);

@@ -10,4 +10,11 @@ namespace jp::models {
 // runs one small priming GEMM (see threads.cpp: OpenBLAS's start-up state).
 void set_num_threads(int threads);
 
+// The thread-count rule of every command (`--threads N`, `run.threads`): N >= 1 is N; 0 is every
+// core of the machine, asked for explicitly. The default everywhere is 1: torch's OpenMP and
+// OpenBLAS spin-wait at their barriers, so two threads on a 2-core machine that is busy with
+// anything else collapsed an epoch from 2.8 s to 26.8 s, while one thread cannot oversubscribe.
+inline constexpr int kDefaultThreads = 1;
+int resolve_threads(int requested);
+
 }  // namespace jp::models

@@ -23,6 +23,13 @@ double since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+bool all_finite(const models::ModelOutput& output) {
+  for (const torch::Tensor* t : {&output.trajectories, &output.probs, &output.scene_probs}) {
+    if (t->defined() && !torch::isfinite(*t).all().item<bool>()) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 Expected<std::optional<joint::WorldAssembly>> parse_worlds_choice(const std::string& text) {
@@ -38,10 +45,7 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
   if (options.batch_size < 1) return Error("predict: batch size must be >= 1");
   if (options.num_worlds < 1) return Error("predict: number of worlds must be >= 1");
   JP_RETURN_IF_ERROR(options.scene.validate());
-  const int threads = options.threads > 0
-                          ? options.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  models::set_num_threads(threads);
+  models::set_num_threads(models::resolve_threads(options.threads));
   JP_ASSIGN_OR_RETURN(auto loaded, load_model(options.checkpoint, options.device));
   const auto assembly = options.worlds.value_or(loaded.joint ? joint::WorldAssembly::kScene
                                                                  : joint::WorldAssembly::kRecombine);
@@ -85,6 +89,10 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
         result.skipped.push_back({scenarios[i].scenario_id, files.error()});
         continue;
       }
+      if (options.require_future && !files->scenario.has_future()) {
+        ++result.without_future;
+        continue;
+      }
       auto built = scene::build_simpl_scene(files->scenario, files->map, options.scene);
       if (!built) {
         log::warn("skipping {}: {}", scenarios[i].scenario_id, built.error());
@@ -101,6 +109,14 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
       result.forward_seconds += since(t0);
       t0 = Clock::now();
       for (size_t b = 0; b < scenes.size(); ++b) {
+        // A scene whose outputs are not finite (a model that diverged on it) is skipped with the
+        // reason; the other scenes of the batch are kept.
+        if (!all_finite(outputs[b])) {
+          const std::string reason = "the model's outputs for this scene are not finite";
+          log::warn("skipping {}: {}", scenes[b].scenario_id, reason);
+          result.skipped.push_back({scenes[b].scenario_id, reason});
+          continue;
+        }
         auto marginal = to_marginal_forecast(loaded_scenarios[b], scenes[b], outputs[b]);
         if (!options.with_gt) marginal.gt.reset();
         result.forecasts.push_back(joint::assemble_worlds(marginal, assembly, options.num_worlds));

@@ -21,7 +21,7 @@ struct PredictOptions {
   std::filesystem::path checkpoint;  // ours, SIMPL reference, or plain state dict
   std::filesystem::path data;        // AV2 tree, split folder, scenario folder or file
   std::string device = "cpu";        // cpu | cuda | cuda:N
-  int threads = 0;                   // torch + OpenBLAS threads; 0: all cores
+  int threads = 1;                   // torch + OpenBLAS threads; 0: all cores (models/threads.h)
   int64_t batch_size = 16;           // scenes per forward pass
   // nullopt: what the model was trained for (recombine for marginal models, scene for joint).
   std::optional<joint::WorldAssembly> worlds;
@@ -29,6 +29,7 @@ struct PredictOptions {
   uint64_t seed = 0;                 // latent sampling of generative models (reproducible)
   std::optional<bool> mean_first;    // generative: world 1 = prior mean (unset: the model's)
   bool with_gt = true;               // attach ground truth when the scenario has a future
+  bool require_future = false;       // skip (and count) scenarios without a future (test split)
   int64_t max_scenarios = 0;         // first N scenarios only; 0: all
   scene::SceneOptions scene;         // preprocessing
   bool show_progress = true;
@@ -40,7 +41,8 @@ struct PredictResult {
     std::string what;
     std::string reason;
   };
-  std::vector<Skip> skipped;
+  std::vector<Skip> skipped;        // broken scenarios and scenes the model could not predict
+  int64_t without_future = 0;       // require_future: scenarios left out (no ground truth)
   std::string model_description;
   joint::WorldAssembly worlds = joint::WorldAssembly::kRecombine;  // the assembly used
   double load_seconds = 0;      // files + preprocessing

@@ -46,7 +46,7 @@ std::string parse_record(const json& j, EpochRecord* r) {
   if (!j.is_object()) return "expected a JSON object";
   std::string e;
   if (!(e = get_integer(j, "epoch", &r->epoch)).empty()) return e;
-  if (r->epoch < 0) return "'epoch' must be >= 0";
+  if (r->epoch < 1) return "'epoch' must be >= 1 (epochs count from 1)";
   if (!(e = get_number(j, "lr", &r->lr)).empty()) return e;
   if (!(e = get_number(j, "train_loss", &r->train_loss)).empty()) return e;
   if (!(e = get_number(j, "train_cls", &r->train_cls)).empty()) return e;

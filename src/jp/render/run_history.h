@@ -32,7 +32,7 @@ struct ValidationRecord {
 };
 
 struct EpochRecord {
-  int64_t epoch = 0;  // 0-based
+  int64_t epoch = 1;  // 1-based, as written (docs/evaluation.md: one way to count)
   double lr = 0.0;
   double train_loss = 0.0;
   double train_cls = 0.0;

@@ -12,6 +12,7 @@
 
 #include "jp/av2/scenario.h"
 #include "jp/av2/static_map_writer.h"
+#include "jp/core/dir_lock.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 
@@ -161,6 +162,9 @@ Status write_scenario_folder(const GeneratedScenario& generated, const std::file
 Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
   if (Status status = config.validate(); !status) return status;
   const auto t0 = std::chrono::steady_clock::now();
+  // One writer per data set folder (a caller that locked it already shares the lock).
+  JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(config.out_dir, "synthetic data set"));
+  remove_stale_temp_files(config.out_dir);
   const ScenarioGenerator generator(config.generator);
   const auto counts = split_counts(config.num_scenarios, config.splits);
   std::error_code ec;

@@ -216,9 +216,16 @@ Status ConfigRegistry::load_yaml_text(std::string_view text, const std::string& 
     return Error(source + ": not valid YAML: " + e.msg + " (line " +
                  std::to_string(e.mark.line + 1) + ")");
   }
-  if (root.IsNull()) return {};  // empty file: all defaults
+  if (root.IsNull()) {
+    return Error(source + ": no configuration keys (an empty file; give the keys to set, e.g. "
+                 "configs/simpl.yaml)");
+  }
   if (!root.IsMap()) return Error(source + ": expected a mapping of configuration keys");
+  // A key given twice (also `model: {d_embed: ..}` beside `model.d_embed: ..`) is an error: YAML
+  // parsers differ in which value wins, and a reader of the file cannot tell either.
+  std::map<std::string, int> seen;
   const Status status = walk(root, "", [&](const std::string& key, const std::string& value) {
+    if (seen[key]++ > 0) return Status(Error(key + ": given twice"));
     return set(key, value);
   });
   if (!status) return Error(source + ": " + status.message());
@@ -255,6 +262,12 @@ std::string ConfigRegistry::describe() const {
   std::string out;
   for (const auto& f : fields_) out += "  " + f.key + " = " + f.get() + "  (" + f.help + ")\n";
   return out;
+}
+
+Expected<std::string> ConfigRegistry::get(std::string_view key) const {
+  const Field* field = find(key);
+  if (!field) return Error("unknown configuration key '" + std::string(key) + "'");
+  return field->get();
 }
 
 std::vector<std::string> ConfigRegistry::keys() const {

@@ -43,6 +43,8 @@ class ConfigRegistry {
   // "key: help" lines (for --help texts).
   std::string describe() const;
   std::vector<std::string> keys() const;
+  // The text form of one field; an error for an unknown key.
+  Expected<std::string> get(std::string_view key) const;
 
  private:
   struct Field {

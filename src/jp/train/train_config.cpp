@@ -1,6 +1,11 @@
 #include "jp/train/train_config.h"
 
+#include <cmath>
+
+#include "jp/av2/types.h"
 #include "jp/core/check.h"
+#include "jp/core/hash.h"
+#include "jp/train/embedded_configs.h"
 
 namespace jp::train {
 
@@ -53,6 +58,11 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("data.max_train_scenes", "first N training scenes only, 0 = all", &data.max_train_scenes);
   r.add("data.max_val_scenes", "first N validation scenes only, 0 = all", &data.max_val_scenes);
 
+  r.add("init.checkpoint", "warm start: weights of this checkpoint (jointpred, SIMPL .ckpt, plain .pt)",
+        &init.checkpoint);
+  r.add("init.partial", "warm start: only the tensors whose name and shape match", &init.partial);
+  r.add("init.sha256", "warm start: SHA-256 of the checkpoint file", &init.sha256);
+
   r.add("run.epochs", "epochs", &run.epochs);
   r.add("run.batch_size", "scenes per training batch (per rank)", &run.batch_size);
   r.add("run.accumulate", "batches per optimizer step (gradient accumulation)", &run.accumulate);
@@ -60,10 +70,77 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("run.val_every", "validate every N epochs", &run.val_every);
   r.add("run.seed", "random seed", &run.seed);
   r.add("run.device", "cpu | cuda | cuda:N", &run.device);
-  r.add("run.threads", "torch + OpenBLAS threads, 0 = all cores", &run.threads);
+  r.add("run.threads", "torch + OpenBLAS threads (default 1; 0 = all cores)", &run.threads);
 }
 
+namespace {
+
+// "key must be in [lo, hi], got v": integer keys with the limits the architecture and this
+// machine class can take (a width of 1e11 would ask for terabytes before failing in LibTorch).
+Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi) {
+  if (value < lo || value > hi) {
+    return Error(std::string(key) + " must be in [" + std::to_string(lo) + ", " +
+                 std::to_string(hi) + "], got " + std::to_string(value));
+  }
+  return {};
+}
+
+Status finite_at_least(const char* key, double value, double lo) {
+  if (!std::isfinite(value) || value < lo) {
+    return Error(std::string(key) + " must be a finite number >= " + std::to_string(lo));
+  }
+  return {};
+}
+
+}  // namespace
+
 Status TrainConfig::validate() const {
+  // The model's keys first, named as in the configuration, before any layer is built.
+  JP_RETURN_IF_ERROR(in_range("model.d_embed", model.d_embed, 2, 4096));
+  JP_RETURN_IF_ERROR(in_range("model.n_scene_layer", model.n_scene_layer, 1, 64));
+  JP_RETURN_IF_ERROR(in_range("model.n_scene_head", model.n_scene_head, 1, 256));
+  if (model.d_embed % model.n_scene_head != 0) {
+    return Error("model.n_scene_head (" + std::to_string(model.n_scene_head) +
+                 ") must divide model.d_embed (" + std::to_string(model.d_embed) + ")");
+  }
+  JP_RETURN_IF_ERROR(in_range("model.num_modes", model.num_modes, 1, 64));
+  // AV2 scenarios have 60 future steps (6 s at 10 Hz): the model cannot predict more.
+  JP_RETURN_IF_ERROR(in_range("model.pred_steps", model.pred_steps, 1, av2::kNumFutureSteps));
+  JP_RETURN_IF_ERROR(in_range("model.bezier_order", model.bezier_order, 1, 32));
+  if (!(model.dropout >= 0.0 && model.dropout < 1.0)) {
+    return Error("model.dropout must be in [0, 1), got " + std::to_string(model.dropout));
+  }
+  JP_RETURN_IF_ERROR(in_range("model.anchor_layers", model.anchor_layers, 1, 64));
+  JP_RETURN_IF_ERROR(in_range("model.latent_dim", model.latent_dim, 1, 4096));
+  JP_RETURN_IF_ERROR(in_range("model.cvae_sft_layers", model.cvae_sft_layers, 1, 64));
+  for (const auto& [key, value] : {std::pair{"loss.lambda_reg", scene_loss.lambda_reg},
+                                   {"loss.lambda_cls", scene_loss.lambda_cls},
+                                   {"loss.beta", beta},
+                                   {"loss.cls_coef", loss.cls_coef},
+                                   {"loss.reg_coef", loss.reg_coef},
+                                   {"loss.yaw_coef", loss.yaw_coef},
+                                   {"loss.margin", loss.margin},
+                                   {"loss.cls_th_m", loss.cls_th_m},
+                                   {"loss.cls_ignore_m", loss.cls_ignore_m}}) {
+    JP_RETURN_IF_ERROR(finite_at_least(key, value, 0.0));
+  }
+  for (const auto& [key, value] : {std::pair{"optim.lr", optim.lr},
+                                   {"optim.lr_decayed", optim.lr_decayed},
+                                   {"optim.grad_clip_norm", optim.grad_clip_norm},
+                                   {"optim.eps", optim.eps},
+                                   {"optim.weight_decay", optim.weight_decay}}) {
+    JP_RETURN_IF_ERROR(finite_at_least(key, value, 0.0));
+  }
+  if (init.checkpoint.empty() && (init.partial || !init.sha256.empty())) {
+    return Error("init.partial and init.sha256 need init.checkpoint (train --init FILE)");
+  }
+  JP_RETURN_IF_ERROR(in_range("run.epochs", run.epochs, 1, 1000000));
+  JP_RETURN_IF_ERROR(in_range("run.batch_size", run.batch_size, 1, 65536));
+  JP_RETURN_IF_ERROR(in_range("run.accumulate", run.accumulate, 1, 65536));
+  JP_RETURN_IF_ERROR(in_range("run.val_batch_size", run.val_batch_size, 1, 65536));
+  JP_RETURN_IF_ERROR(in_range("run.val_every", run.val_every, 1, 1000000));
+  JP_RETURN_IF_ERROR(in_range("run.threads", run.threads, 0, 1024));
+  JP_RETURN_IF_ERROR(in_range("optim.decay_epoch", optim.decay_epoch, 0, 1000000));
   try {
     simpl_options().validate();
   } catch (const ContractError& e) {
@@ -161,10 +238,15 @@ Expected<TrainConfig> load_train_config(const std::string& file,
   TrainConfig config;
   ConfigRegistry registry;
   config.register_fields(registry);
-  if (!file.empty()) JP_RETURN_IF_ERROR(registry.load_yaml_file(file));
+  std::string source = "config";
+  if (!file.empty()) {
+    JP_ASSIGN_OR_RETURN(const ConfigSource resolved, resolve_config(file));
+    JP_RETURN_IF_ERROR(registry.load_yaml_text(resolved.text, resolved.name));
+    source = resolved.name;
+  }
   for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
   const Status valid = config.validate();
-  if (!valid) return Error((file.empty() ? std::string("config") : file) + ": " + valid.message());
+  if (!valid) return Error(source + ": " + valid.message());
   return config;
 }
 
@@ -173,10 +255,15 @@ Expected<TrainConfig> load_train_config_layers(const std::vector<std::string>& f
   TrainConfig config;
   ConfigRegistry registry;
   config.register_fields(registry);
-  for (const auto& file : files) JP_RETURN_IF_ERROR(registry.load_yaml_file(file));
+  std::string source = "config";
+  for (const auto& file : files) {
+    JP_ASSIGN_OR_RETURN(const ConfigSource resolved, resolve_config(file));
+    JP_RETURN_IF_ERROR(registry.load_yaml_text(resolved.text, resolved.name));
+    if (source == "config") source = resolved.name;
+  }
   for (const auto& assignment : overrides) JP_RETURN_IF_ERROR(registry.set_assignment(assignment));
   const Status valid = config.validate();
-  if (!valid) return Error((files.empty() ? std::string("config") : files.front()) + ": " + valid.message());
+  if (!valid) return Error(source + ": " + valid.message());
   return config;
 }
 
@@ -190,6 +277,42 @@ Expected<TrainConfig> load_train_config_text(const std::string& text, const std:
   const Status valid = config.validate();
   if (!valid) return Error(source + ": " + valid.message());
   return config;
+}
+
+bool resumable_key(const std::string& key) {
+  return key == "run.epochs" || key == "run.threads" || key == "run.device" ||
+         key == "run.val_every" || key == "run.val_batch_size" || key == "model.fusion_path";
+}
+
+namespace {
+
+std::vector<std::pair<std::string, std::string>> identity_fields(const TrainConfig& config) {
+  TrainConfig copy = config;
+  ConfigRegistry registry;
+  copy.register_fields(registry);
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& key : registry.keys()) {
+    if (!resumable_key(key)) out.emplace_back(key, registry.get(key).value());
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string first_identity_difference(const TrainConfig& a, const TrainConfig& b) {
+  const auto fa = identity_fields(a), fb = identity_fields(b);
+  for (size_t i = 0; i < fa.size() && i < fb.size(); ++i) {
+    if (fa[i].second != fb[i].second) {
+      return fa[i].first + ": " + fa[i].second + " vs " + fb[i].second;
+    }
+  }
+  return "";
+}
+
+uint64_t config_identity_hash(const TrainConfig& config) {
+  std::string text;
+  for (const auto& [key, value] : identity_fields(config)) text += key + "=" + value + "\n";
+  return fnv1a(text);
 }
 
 std::string dump_train_config(const TrainConfig& config) {

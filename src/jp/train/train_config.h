@@ -65,11 +65,19 @@ struct RunConfig {
   int64_t val_every = 1;            // validate every N epochs (and after the last)
   uint64_t seed = 42;               // shuffling, dropout, augmentation, initialisation
   std::string device = "cpu";       // cpu | cuda | cuda:N
-  int threads = 0;                  // torch intra-op + OpenBLAS threads; 0: all cores
+  int threads = 1;                  // torch intra-op + OpenBLAS threads; 0: all cores (threads.h)
+};
+
+// Warm start (`train --init FILE [--init-partial]`): the weights a new run starts from.
+struct InitConfig {
+  std::string checkpoint;  // empty: the seeded initialisation
+  bool partial = false;    // copy the tensors that match by name and shape only
+  std::string sha256;      // of the file when the run started (recorded, checked at start)
 };
 
 struct TrainConfig {
   ModelConfig model;
+  InitConfig init;
   std::string loss_kind = "simpl";    // loss.kind: simpl | scene | elbo
   losses::SimplLossOptions loss;      // loss.* of kind simpl
   losses::SceneLossOptions scene_loss;  // loss.lambda_reg, loss.lambda_cls of kind scene
@@ -101,5 +109,15 @@ Expected<TrainConfig> load_train_config_layers(const std::vector<std::string>& f
 Expected<TrainConfig> load_train_config_text(const std::string& text, const std::string& source,
                                              const std::vector<std::string>& overrides);
 std::string dump_train_config(const TrainConfig& config);
+
+// Keys a resumed run may change (--set on --resume): how long and where it runs, how it
+// validates. Every other key defines the run (model, loss, optimizer, data, seed, batches).
+bool resumable_key(const std::string& key);
+// The first key outside resumable_key() whose values differ, as "key: a vs b"; empty when the
+// two configurations define the same run.
+std::string first_identity_difference(const TrainConfig& a, const TrainConfig& b);
+// The configuration's identity hash: FNV-1a of every identity key and value (what a resume
+// must keep; recorded in config.yaml's header and checked against the checkpoint).
+uint64_t config_identity_hash(const TrainConfig& config);
 
 }  // namespace jp::train

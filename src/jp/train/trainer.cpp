@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <csignal>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,11 +16,14 @@
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/core/check.h"
+#include "jp/core/dir_lock.h"
+#include "jp/core/interrupt.h"
 #include "jp/losses/training_loss.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/lr_schedule.h"
+#include "jp/train/warm_start.h"
 
 namespace jp::train {
 
@@ -56,7 +60,7 @@ Expected<torch::Device> parse_device(const std::string& text) {
 
 nlohmann::ordered_json to_json(const EpochRecord& r) {
   nlohmann::ordered_json j;
-  j["epoch"] = r.epoch;
+  j["epoch"] = r.epoch + 1;  // files count epochs from 1, like the logs (docs/evaluation.md)
   j["lr"] = r.lr;
   j["train_loss"] = r.train_loss;
   j["train_cls"] = r.train_cls;
@@ -89,7 +93,8 @@ nlohmann::ordered_json to_json(const EpochRecord& r) {
 Expected<EpochRecord> from_json(const nlohmann::json& j) {
   try {
     EpochRecord r;
-    r.epoch = j.at("epoch").get<int64_t>();
+    r.epoch = j.at("epoch").get<int64_t>() - 1;  // 1-based in the file
+    if (r.epoch < 0) return Error("epoch must be >= 1");
     r.lr = j.at("lr").get<double>();
     r.train_loss = j.at("train_loss").get<double>();
     r.train_cls = j.at("train_cls").get<double>();
@@ -147,6 +152,33 @@ Expected<std::vector<int64_t>> with_future(const data::SceneDataset& dataset,
   return out;
 }
 
+// A resume continues the run of the folder: the checkpoint's configuration must equal the run
+// folder's config.yaml and the requested one in every key that defines the run
+// (resumable_key() lists those a resume may change).
+Status check_resume_identity(const TrainConfig& requested, const std::string& checkpoint_text,
+                             const std::filesystem::path& run_dir) {
+  const auto last = run_dir / kLastCheckpointName;
+  auto stored = load_train_config_text(checkpoint_text, last.string(), {});
+  if (!stored) return Error("--resume: " + stored.error());
+  const auto folder_config = run_dir / kConfigName;
+  std::error_code ec;
+  if (std::filesystem::exists(folder_config, ec)) {
+    auto folder = load_train_config(folder_config.string(), {});
+    if (!folder) return Error("--resume: " + folder.error());
+    if (const std::string diff = first_identity_difference(*stored, *folder); !diff.empty()) {
+      return Error("--resume: " + last.string() + " is not the checkpoint of the run in " +
+                   run_dir.string() + " (" + diff + " in the checkpoint vs " +
+                   kConfigName + "); refusing to mix two models in one run folder");
+    }
+  }
+  if (const std::string diff = first_identity_difference(*stored, requested); !diff.empty()) {
+    return Error("--resume: the run's configuration cannot change on resume (" + diff +
+                 " in the checkpoint vs requested); only run.epochs, run.threads, run.device, "
+                 "run.val_every, run.val_batch_size and model.fusion_path may");
+  }
+  return {};
+}
+
 }  // namespace
 
 std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch) {
@@ -178,6 +210,7 @@ struct Trainer::State {
   std::optional<double> best_value;
   std::shared_ptr<Communicator> comm;  // null: a single process
   int rank = 0, world_size = 1;
+  DirLock run_lock;  // rank 0: the run folder has one writer
 };
 
 Trainer::~Trainer() = default;
@@ -221,6 +254,15 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
                                                          std::filesystem::path run_dir, bool resume,
                                                          std::shared_ptr<Communicator> comm) {
   JP_RETURN_IF_ERROR(config.validate());
+  if (!resume && !config.init.checkpoint.empty()) {
+    // The warm-start file's digest goes into config.yaml and every checkpoint.
+    JP_ASSIGN_OR_RETURN(const std::string digest, sha256_file_hex(config.init.checkpoint));
+    if (!config.init.sha256.empty() && config.init.sha256 != digest) {
+      return Error(config.init.checkpoint + ": changed since the run was configured (sha256 " +
+                   digest + ", expected " + config.init.sha256 + ")");
+    }
+    config.init.sha256 = digest;
+  }
   std::unique_ptr<Trainer> trainer(new Trainer());
   trainer->config_ = config;
   trainer->run_dir_ = run_dir;
@@ -273,8 +315,9 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
       return Error(run_dir.string() + ": holds a run already (" + kLastCheckpointName +
                    "); use --resume to continue it or another --out");
     }
-    std::filesystem::create_directories(run_dir, ec);
-    if (ec) return Error(run_dir.string() + ": cannot create run folder: " + ec.message());
+    // One writer per run folder (shared with a caller of this process that locked it already).
+    JP_ASSIGN_OR_RETURN(s.run_lock, DirLock::acquire(run_dir, "run folder"));
+    remove_stale_temp_files(run_dir);
   }
 
   torch::manual_seed(config.run.seed);  // initialisation
@@ -282,6 +325,17 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
     s.model = models::make_model(config.model_spec());
   } catch (const ContractError& e) {
     return Error(std::string("model: ") + e.what());
+  }
+  if (!resume && !config.init.checkpoint.empty()) {
+    // Warm start: the file's weights, then a fresh optimizer and schedule below.
+    JP_ASSIGN_OR_RETURN(const StateDict weights, read_model_weights(config.init.checkpoint));
+    JP_ASSIGN_OR_RETURN(const WarmStartReport report,
+                        apply_warm_start(*s.model, weights, config.init.partial,
+                                         config.init.checkpoint));
+    if (s.rank == 0) {
+      log::info("warm start from {}{}: {}", config.init.checkpoint,
+                config.init.partial ? " (partial)" : "", report.summary());
+    }
   }
   s.model->to(s.device);
   torch::optim::AdamOptions adam(config.optim.lr);
@@ -299,6 +353,7 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
                                      "; every rank reads the run folder to resume" : ""));
     }
     JP_ASSIGN_OR_RETURN(auto checkpoint, load_checkpoint(last));
+    JP_RETURN_IF_ERROR(check_resume_identity(config, checkpoint.config_text, run_dir));
     JP_RETURN_IF_ERROR(load_state_dict(*s.model, checkpoint.model, last.string()));
     JP_RETURN_IF_ERROR(import_adam_state(checkpoint.optimizer, *s.optimizer, last.string()));
     s.model->to(s.device);
@@ -393,9 +448,17 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
   const auto start = std::chrono::steady_clock::now();
   double sums[5] = {0, 0, 0, 0, 0};
   for (int64_t step = 0; step < num_steps; ++step) {
+    if (const int signal = interrupt_signal(); signal != 0) {
+      if (progress) progress->finish();
+      return Error(std::string(signal == SIGINT ? "interrupted (SIGINT)" : "stopped by a signal") +
+                   " in epoch " + std::to_string(epoch + 1) + ", step " + std::to_string(step + 1) +
+                   " of " + std::to_string(num_steps) + "; " + last_good_checkpoint_text() +
+                   (summary_.epochs_done > 0 ? "; continue with --resume" : ""));
+    }
     const int64_t step_begin = step * step_size;
     const int64_t step_end = std::min(n, step_begin + step_size);
     const double step_scenes = static_cast<double>(step_end - step_begin);
+    std::vector<int64_t> step_indices;  // this rank's scenes of the step (for error messages)
     s.optimizer->zero_grad();
     // This rank's share of the step's loss terms (loss, cls, reg, yaw, kl), weighted by scenes.
     auto local_terms = torch::zeros({5}, torch::TensorOptions().dtype(torch::kFloat32));
@@ -408,6 +471,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
       for (int64_t i = begin; i < end; ++i) {
         indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
       }
+      step_indices.insert(step_indices.end(), indices.begin(), indices.end());
       JP_ASSIGN_OR_RETURN(auto batch, s.train->collate_with_targets(indices));
       if (s.device != torch::Device(torch::kCPU)) {
         batch.inputs = batch.inputs.to(s.device);
@@ -432,10 +496,17 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     const float* terms = host_terms.data_ptr<float>();
     const double loss = terms[0];
     if (!std::isfinite(loss)) {
+      std::string scenes;
+      for (const int64_t index : step_indices) {
+        auto scene = s.train->get(index);
+        scenes += (scenes.empty() ? "" : ", ") + (scene ? scene->scenario_id : "#" + std::to_string(index));
+      }
+      const std::string where =
+          s.world_size > 1 ? " (rank " + std::to_string(s.rank) + "'s scenarios: "
+                           : " (scenarios: ";
       return Error("non-finite loss (" + std::to_string(loss) + ") at epoch " +
-                   std::to_string(epoch + 1) + ", step " + std::to_string(step + 1) +
-                   "; stopped, the last good checkpoint is " +
-                   (run_dir_ / kLastCheckpointName).string());
+                   std::to_string(epoch + 1) + ", step " + std::to_string(step + 1) + where +
+                   scenes + "); stopped, " + last_good_checkpoint_text());
     }
     if (config_.optim.grad_clip_norm > 0) {
       torch::nn::utils::clip_grad_norm_(s.model->parameters(), config_.optim.grad_clip_norm);
@@ -444,8 +515,13 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     for (int i = 0; i < 5; ++i) sums[i] += terms[i];
     record.train_scenes += step_end - step_begin;
     if (progress) {
-      char suffix[64];
-      std::snprintf(suffix, sizeof(suffix), "loss %.4f", sums[0] / static_cast<double>(step + 1));
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      char suffix[96];
+      std::snprintf(suffix, sizeof(suffix), "loss %.4f, %.2f steps/s, %.1f scenes/s",
+                    sums[0] / static_cast<double>(step + 1),
+                    elapsed > 0 ? static_cast<double>(step + 1) / elapsed : 0.0,
+                    elapsed > 0 ? static_cast<double>(record.train_scenes) / elapsed : 0.0);
       progress->advance(1, suffix);
     }
   }
@@ -548,6 +624,14 @@ Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
   return save_checkpoint(path, checkpoint);
 }
 
+std::string Trainer::last_good_checkpoint_text() const {
+  if (summary_.epochs_done == 0) {
+    return "no checkpoint was written yet (the run stopped in its first epoch)";
+  }
+  return "the last good checkpoint is " + (run_dir_ / kLastCheckpointName).string() +
+         " (after epoch " + std::to_string(summary_.epochs_done) + ")";
+}
+
 Status Trainer::write_metrics() const {
   std::string jsonl, csv;
   csv = "epoch,lr,train_loss,train_cls,train_reg,train_yaw,train_kl,train_scenes,train_seconds,"
@@ -560,7 +644,7 @@ Status Trainer::write_metrics() const {
       std::snprintf(line, sizeof(line),
                     "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.9g,"
                     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n",
-                    static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
+                    static_cast<long>(r.epoch + 1), r.lr, r.train_loss, r.train_cls, r.train_reg,
                     r.train_yaw, r.train_kl, static_cast<long>(r.train_scenes), r.train_seconds,
                     r.val_loss, r.val_cls, r.val_reg, r.val_yaw, r.val_kl,
                     static_cast<long>(r.val.num_scenes),
@@ -569,7 +653,7 @@ Status Trainer::write_metrics() const {
     } else {
       std::snprintf(line, sizeof(line),
                     "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%ld,%.3f,,,,,,,,,,,,,,,%d\n",
-                    static_cast<long>(r.epoch), r.lr, r.train_loss, r.train_cls, r.train_reg,
+                    static_cast<long>(r.epoch + 1), r.lr, r.train_loss, r.train_cls, r.train_reg,
                     r.train_yaw, r.train_kl, static_cast<long>(r.train_scenes), r.train_seconds,
                     r.best ? 1 : 0);
     }
@@ -605,19 +689,42 @@ Expected<TrainSummary> Trainer::run(int64_t stop_epoch) {
     }
     JP_RETURN_IF_ERROR(s.comm ? s.comm->agree(saved, "checkpoint") : saved);
     if (!is_rank0()) continue;  // rank 0 logs
+    const double scenes_per_s = record.train_seconds > 0
+                                    ? static_cast<double>(record.train_scenes) / record.train_seconds
+                                    : 0.0;
     if (record.validated) {
-      log::info("epoch {}: lr {:.2e} train loss {:.4f} | val loss {:.4f} minFDE6 {:.3f} "
-                "brier-minFDE6 {:.3f} MR6 {:.3f}{}",
-                epoch + 1, record.lr, record.train_loss, record.val_loss, record.val.minfde_k,
-                record.val.brier_fde_k, record.val.mr_k, record.best ? " (best)" : "");
+      log::info("epoch {}: lr {:.2e} train loss {:.4f} ({:.1f} scenes/s) | val loss {:.4f} "
+                "minFDE6 {:.3f} brier-minFDE6 {:.3f} MR6 {:.3f}{}",
+                epoch + 1, record.lr, record.train_loss, scenes_per_s, record.val_loss,
+                record.val.minfde_k, record.val.brier_fde_k, record.val.mr_k,
+                record.best ? " (best)" : "");
     } else {
-      log::info("epoch {}: lr {:.2e} train loss {:.4f}", epoch + 1, record.lr, record.train_loss);
+      log::info("epoch {}: lr {:.2e} train loss {:.4f} ({:.1f} scenes/s)", epoch + 1, record.lr,
+                record.train_loss, scenes_per_s);
     }
   }
   for (const auto& r : summary_.history) {
     if (r.best) summary_.best_epoch = r.epoch;
   }
   return summary_;
+}
+
+Status check_warm_start(const TrainConfig& config) {
+  JP_ASSIGN_OR_RETURN(const StateDict weights, read_model_weights(config.init.checkpoint));
+  std::shared_ptr<models::MotionModelImpl> model;
+  try {
+    model = models::make_model(config.model_spec());
+  } catch (const ContractError& e) {
+    return Error(std::string("model: ") + e.what());
+  }
+  auto report = apply_warm_start(*model, weights, config.init.partial,
+                                 "--init " + config.init.checkpoint);
+  if (!report) {
+    return Error(report.error() +
+                 (config.init.partial ? "" : " (another architecture: add --init-partial)"));
+  }
+  if (config.init.partial) std::printf("--init-partial: %s\n", report->summary().c_str());
+  return {};
 }
 
 Expected<std::vector<EpochRecord>> read_metrics(const std::filesystem::path& run_dir) {

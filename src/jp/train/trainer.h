@@ -83,11 +83,14 @@ class Trainer {
   ~Trainer();
 
   // Trains epochs until `stop_epoch` (exclusive; -1: config.run.epochs). Errors: a non-finite
-  // loss (the last good checkpoint stays), data or checkpoint I/O failures.
+  // loss (naming the step's scenarios; the last good checkpoint stays), a SIGINT / SIGTERM
+  // caught by core/interrupt.h (checked before every step), data or checkpoint I/O failures.
   Expected<TrainSummary> run(int64_t stop_epoch = -1);
 
   models::MotionModelImpl& model();
   const TrainConfig& config() const { return config_; }
+  // "the last good checkpoint is RUN/last.ckpt (after epoch N)", or that none was written yet.
+  std::string last_good_checkpoint_text() const;
 
  private:
   Trainer() = default;
@@ -108,6 +111,10 @@ class Trainer {
   std::filesystem::path run_dir_;
   TrainSummary summary_;
 };
+
+// Whether `config.init` can start a model of `config` (reads the file, builds the model, applies
+// the weights); the error names the file and the first mismatch. Cheap next to training.
+Status check_warm_start(const TrainConfig& config);
 
 // Reads metrics.jsonl of a run folder (plot-run, resume).
 Expected<std::vector<EpochRecord>> read_metrics(const std::filesystem::path& run_dir);

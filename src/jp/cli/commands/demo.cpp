@@ -24,6 +24,7 @@
 #include "jp/av2/dataset.h"
 #include "jp/av2/scenario_summary.h"
 #include "jp/cli/command.h"
+#include "jp/core/dir_lock.h"
 #include "jp/core/log.h"
 #include "jp/synth/dataset_writer.h"
 #ifdef JP_WITH_TORCH
@@ -156,7 +157,8 @@ train::TrainConfig demo_train_config(const DemoContext& context) {
       "", {"model.d_embed=32", "model.n_scene_layer=2", "model.n_scene_head=4",
            "optim.lr=2e-3", "optim.decay_epoch=" + std::to_string(std::max<int64_t>(1, context.epochs - 1)),
            "optim.lr_decayed=5e-4", "run.batch_size=4", "run.seed=" + std::to_string(context.seed),
-           "run.epochs=" + std::to_string(context.epochs), "run.threads=0"});
+           "run.epochs=" + std::to_string(context.epochs),
+           "run.threads=" + std::to_string(context.threads)});
   if (!config) throw CommandError("demo: " + config.error());
   return *config;
 }
@@ -168,6 +170,7 @@ std::vector<std::string> run_train_stage(DemoContext& context) {
   const auto data_root = context.data_dir;
   data::CacheBuildOptions cache_options;
   cache_options.show_progress = false;
+  cache_options.threads = context.threads;
   train::Trainer::Data data;
   for (const char* split : {"train", "val"}) {
     auto index = av2::discover_dataset(data_root / split);
@@ -198,6 +201,7 @@ std::vector<std::string> run_evaluate_stage(DemoContext& context) {
     options.checkpoint = context.run_dir / train::kBestCheckpointName;
     options.data = context.data_dir / "val";
     options.worlds = assembly;
+    options.threads = context.threads;
     options.show_progress = false;
     auto predicted = predict::predict_dataset(options);
     if (!predicted) throw CommandError("demo: " + predicted.error());
@@ -298,6 +302,10 @@ int run_demo(const DemoOptions& options) {
   context.threads = parse_number_option<int>("--threads", options.threads, 1, 256);
   context.epochs = parse_number_option<int64_t>("--epochs", options.epochs, 1, 1000);
 
+  // One demo per working folder: a second one is refused before it writes anything.
+  auto lock = DirLock::acquire(context.work_dir, "demo folder");
+  if (!lock) throw CommandError("demo: " + lock.error());
+  remove_stale_temp_files(context.work_dir);
   std::printf("jointpred demo in %s\n", context.work_dir.string().c_str());
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<DemoStage> stages = demo_stages();
@@ -328,7 +336,8 @@ Command add_demo_command(CLI::App& root) {
   command.app->add_option("--scenarios", options->scenarios, "synthetic scenarios to generate")
       ->capture_default_str();
   command.app->add_option("--seed", options->seed, "generator seed")->capture_default_str();
-  command.app->add_option("--threads", options->threads, "generation threads")
+  command.app->add_option("--threads", options->threads, "threads of every stage: generation, preprocessing, torch + OpenBLAS in training and "
+                          "prediction (default 1; see README, threads)")
       ->capture_default_str();
   command.app->add_option("--epochs", options->epochs, "training epochs (torch builds)")
       ->capture_default_str();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "jp/cli/command.h"
+#include "jp/core/interrupt.h"
 #include "jp/experiment/experiment.h"
 
 namespace jp::cli {
@@ -18,10 +19,10 @@ struct ExperimentCliOptions {
   std::string models;
   std::string data;
   std::string out;
-  std::string configs = "configs/paper";
+  std::string configs;  // empty: the paper configurations embedded in the binary
   std::string overlay;
   std::vector<std::string> set;
-  int threads = 0;
+  int threads = 1;
   int num_worlds = 6;
   int sample_repeats = 3;
   int64_t timing_scenes = 0;
@@ -56,8 +57,9 @@ int run_experiment_command(const ExperimentCliOptions& cli) {
   options.sample_repeats = cli.sample_repeats;
   options.max_timing_scenes = cli.timing_scenes;
   options.timing_repeats = cli.timing_repeats;
+  install_interrupt_handler();  // Ctrl-C stops the current training between steps
   auto result = experiment::run_experiment(options);
-  if (!result) throw CommandError(result.error());
+  if (!result) throw run_error(result.error());
   std::printf("%s", experiment::tables_markdown(*result, options.num_worlds).c_str());
   std::printf("\ntables -> %s, %s\n", result->markdown.c_str(), result->json.c_str());
   return 0;
@@ -75,10 +77,10 @@ Command add_experiment_command(CLI::App& root) {
   app->add_option("--data", o->data, "AV2 tree with train/ and val/ splits")->required();
   app->add_option("--out", o->out, "results folder (runs/, cache/, tables.md, results.json)")
       ->required();
-  app->add_option("--configs", o->configs, "folder of <model>.yaml configurations");
+  app->add_option("--configs", o->configs, "folder of <model>.yaml configurations (default: configs/paper/, embedded in the binary)");
   app->add_option("--overlay", o->overlay, "YAML applied on top of every model's configuration");
   app->add_option("--set", o->set, "override a configuration key: key=value (repeatable)");
-  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (0: all cores)")
+  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--num-worlds", o->num_worlds, "K")->check(CLI::Range(1, 64));
   app->add_option("--sample-repeats", o->sample_repeats,

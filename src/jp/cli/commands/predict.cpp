@@ -28,7 +28,7 @@ struct PredictCliOptions {
   std::string submission;      // "", multi, single
   std::string submission_out;  // default: <out>.parquet beside the JSON
   std::string device = "cpu";
-  int threads = 0;
+  int threads = 1;
   int64_t batch_size = 16;
 };
 
@@ -93,7 +93,7 @@ Command add_predict_command(CLI::App& root) {
       ->check(CLI::IsMember({"multi", "single"}));
   app->add_option("--submission-out", o->submission_out, "submission Parquet (default: --out with .parquet)");
   app->add_option("--device", o->device, "cpu, cuda or cuda:N");
-  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (0: all cores)")
+  app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--batch-size", o->batch_size, "scenes per forward pass")->check(CLI::PositiveNumber);
   return {app, [o] { return run_predict(*o); }};

@@ -21,7 +21,7 @@ namespace {
 struct RenderOptions {
   std::string data;         // a scenario folder, parquet, or data set (then --scenario)
   std::string scenario_id;  // picks one scenario of a data set
-  std::string predictions;  // forecast JSON; may hold other scenarios or none at all
+  std::string predictions;  // forecast JSON (not empty); may hold other scenarios
   std::string out;
   std::string worlds = "all";
   std::string size = "1600x1000";
@@ -83,12 +83,14 @@ int run_render(const RenderOptions& options) {
   if (!options.predictions.empty()) {
     auto text = read_file_text(options.predictions);
     if (!text) throw CommandError(text.error());
-    if (text->find_first_not_of(" \t\r\n") != std::string::npos) {
-      auto forecasts = eval::parse_forecasts_json(*text, options.predictions);
-      if (!forecasts) throw CommandError(forecasts.error());
-      for (auto& f : *forecasts) {
-        if (f.scenario_id == loaded->scenario.scenario_id) forecast = std::move(f);
-      }
+    if (text->find_first_not_of(" \t\r\n") == std::string::npos) {
+      throw CommandError(options.predictions + ": empty file (expected the forecast JSON that "
+                         "`jointpred predict --out` writes)");
+    }
+    auto forecasts = eval::parse_forecasts_json(*text, options.predictions);
+    if (!forecasts) throw CommandError(forecasts.error());
+    for (auto& f : *forecasts) {
+      if (f.scenario_id == loaded->scenario.scenario_id) forecast = std::move(f);
     }
     if (!forecast) {
       log::warn("render: {} has no forecast for scenario {}; drawing the scene only",

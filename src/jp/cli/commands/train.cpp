@@ -1,7 +1,9 @@
 // `jointpred train --config FILE --data DIR --out RUN_DIR [--set key=value ...] [--resume]`:
-// trains a model (train/trainer.h). DIR is either a cache root (`train/` and optionally `val/`
-// scene caches written by `jointpred preprocess --out`), a single cache, or an AV2 tree with
-// `train/` (and `val/`) splits, which is preprocessed once into RUN_DIR/cache/<split>.
+// trains a model (train/trainer.h). DIR is either a cache root (`train/` and `val/` scene
+// caches written by `jointpred preprocess --out`), a single cache, or an AV2 tree with `train/`
+// and `val/` splits, which is preprocessed once into RUN_DIR/cache/<split>. Validation data is
+// the val/ split, or --val-data DIR; training without any is the explicit choice --no-val.
+// The run folder is locked (core/dir_lock.h): a second writer of it is refused.
 // With --resume the configuration is the one stored in RUN_DIR/last.ckpt, plus --set overrides
 // (e.g. run.epochs to train further).
 //
@@ -18,11 +20,14 @@
 
 #include "jp/av2/dataset.h"
 #include "jp/cli/command.h"
+#include "jp/core/dir_lock.h"
+#include "jp/core/interrupt.h"
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/communicator.h"
 #include "jp/train/trainer.h"
+#include "jp/train/warm_start.h"
 
 namespace jp::cli {
 
@@ -36,6 +41,10 @@ struct TrainOptions {
   std::string out;                   // run folder
   std::vector<std::string> set;      // key=value overrides
   bool resume = false;
+  std::string val_data;              // validation data given apart (cache or AV2 folder)
+  bool no_val = false;               // train without validation, on purpose
+  std::string init;                  // warm start from this checkpoint's weights
+  bool init_partial = false;         // only the tensors that match by name and shape
   std::string device;                // overrides run.device
   int threads = -1;                  // overrides run.threads
   std::string dist_backend = "auto";  // auto | gloo | nccl
@@ -43,10 +52,25 @@ struct TrainOptions {
 };
 
 int run_train(const TrainOptions& options) {
+  install_interrupt_handler();  // Ctrl-C stops between steps and names the last good checkpoint
   const fs::path run_dir = options.out;
   std::vector<std::string> overrides = options.set;
   if (!options.device.empty()) overrides.push_back("run.device=" + options.device);
   if (options.threads >= 0) overrides.push_back("run.threads=" + std::to_string(options.threads));
+
+  if (!options.init.empty()) {
+    if (options.resume) {
+      throw CommandError("train: --init starts a new run and --resume continues one; give one");
+    }
+    overrides.push_back("init.checkpoint=" + options.init);
+    if (options.init_partial) overrides.push_back("init.partial=true");
+    // Recorded with the configuration (config.yaml, checkpoints): which file, which bytes.
+    auto digest = train::sha256_file_hex(options.init);
+    if (!digest) throw CommandError("--init: " + digest.error());
+    overrides.push_back("init.sha256=" + *digest);
+  } else if (options.init_partial) {
+    throw CommandError("train: --init-partial needs --init FILE");
+  }
 
   Expected<train::TrainConfig> config = Error("unset");
   if (options.resume) {
@@ -63,6 +87,13 @@ int run_train(const TrainOptions& options) {
     config = train::load_train_config(options.config, overrides);
   }
   if (!config) throw CommandError(config.error());
+  if (!config->init.checkpoint.empty() && !options.resume) {
+    // The warm start must apply before anything is written: a missing, truncated or foreign
+    // file is one line, and no run folder appears.
+    if (Status usable = train::check_warm_start(*config); !usable) {
+      throw CommandError(usable.message());
+    }
+  }
 
   // One rank of a data-parallel run when the torchrun variables are there.
   auto env = train::dist_env_from_environment();
@@ -85,23 +116,63 @@ int run_train(const TrainOptions& options) {
   }
   const bool rank0 = !comm || comm->rank() == 0;
 
+  // Validation data or the explicit choice to go without, found out before anything is written.
+  if (!options.no_val && options.val_data.empty() && fs::exists(options.data)) {
+    const fs::path data_dir = options.data;
+    const bool has_val = !data::is_scene_cache(data_dir) &&
+                         (data::is_scene_cache(data_dir / "val") || fs::is_directory(data_dir / "val"));
+    if (!has_val) {
+      throw CommandError(options.data + ": no validation split (a val/ folder beside train/); "
+                         "give --val-data DIR, or --no-val to train without validation (no "
+                         "best.ckpt)");
+    }
+  }
+
+  // One writer per run folder (rank 0 writes it); a second `train --out` of the same folder is
+  // refused here, before anything is written.
+  DirLock run_lock;
+  if (rank0) {
+    auto lock = DirLock::acquire(run_dir, "run folder");
+    if (!lock) throw CommandError(lock.error());
+    run_lock = std::move(*lock);
+    remove_stale_temp_files(run_dir);
+  }
+
   const fs::path data_dir = options.data;
   train::Trainer::Data data;
   auto find_data = [&]() -> Status {
     if (!fs::exists(data_dir)) return Error(options.data + ": no such data folder");
     if (data::is_scene_cache(data_dir)) {
-      data.train_cache = data_dir;
-      return {};
-    }
-    std::error_code ec;
-    fs::create_directories(run_dir, ec);
-    for (const char* split : {"train", "val"}) {
-      auto cache = data::prepare_split_cache(data_dir, split, run_dir / "cache", config->run.threads);
+      data.train_cache = data_dir;  // one cache: training data only
+    } else {
+      auto cache = data::prepare_split_cache(data_dir, "train", run_dir / "cache", config->run.threads);
       if (!cache) return Error(cache.error());
-      (std::string(split) == "train" ? data.train_cache : data.val_cache) = *cache;
+      data.train_cache = *cache;
+      if (data.train_cache.empty()) {
+        return Error(options.data + ": neither a scene cache nor a folder with a train/ split");
+      }
+      if (options.val_data.empty()) {
+        auto val = data::prepare_split_cache(data_dir, "val", run_dir / "cache", config->run.threads);
+        if (!val) return Error(val.error());
+        data.val_cache = *val;
+      }
     }
-    if (data.train_cache.empty()) {
-      return Error(options.data + ": neither a scene cache nor a folder with a train/ split");
+    if (!options.val_data.empty()) {
+      auto val = data::prepare_cache(options.val_data, run_dir / "cache" / "val", config->run.threads);
+      if (!val) return Error("--val-data: " + val.error());
+      data.val_cache = *val;
+    }
+    if (data.val_cache.empty() && !options.no_val) {
+      return Error(options.data + ": no validation split (a val/ folder beside train/); give "
+                   "--val-data DIR, or --no-val to train without validation (no best.ckpt)");
+    }  // (checked before the run folder was created too; this covers an empty val/ folder)
+    if (!data.val_cache.empty() && options.no_val) {
+      log::warn("train: --no-val: the validation data {} is not used", data.val_cache.string());
+      data.val_cache.clear();
+    }
+    if (!data.val_cache.empty() &&
+        fs::weakly_canonical(data.val_cache) == fs::weakly_canonical(data.train_cache)) {
+      return Error(data.val_cache.string() + ": the validation data is the training data");
     }
     return {};
   };
@@ -117,13 +188,13 @@ int run_train(const TrainOptions& options) {
     throw CommandError(found.message());
   }
   if (data.val_cache.empty() && rank0) {
-    log::warn("train: no validation split; best.ckpt is not written");
+    log::info("train: without validation (--no-val); best.ckpt is not written");
   }
 
   auto trainer = train::Trainer::create(*config, data, run_dir, options.resume, comm);
   if (!trainer) throw CommandError(trainer.error());
   auto summary = (*trainer)->run();
-  if (!summary) throw CommandError(summary.error());
+  if (!summary) throw run_error(summary.error());
   if (!rank0) return 0;
   const auto& last = summary->history.back();
   std::printf("trained %ld epochs into %s: last train loss %.4f", static_cast<long>(summary->epochs_done),
@@ -149,6 +220,16 @@ Command add_train_command(CLI::App& root) {
   app->add_option("--out", options->out, "run folder (checkpoints, metrics, config)")->required();
   app->add_option("--set", options->set, "override a configuration key: key=value (repeatable)");
   app->add_flag("--resume", options->resume, "continue the run in --out from its last.ckpt");
+  app->add_option("--val-data", options->val_data,
+                  "validation data: a scene cache or AV2 folder (default: the val/ split of --data)");
+  app->add_option("--init", options->init,
+                  "start from the weights of this checkpoint (jointpred, SIMPL .ckpt or plain .pt; "
+                  "same architecture), with a fresh optimizer and schedule");
+  app->add_flag("--init-partial", options->init_partial,
+                "with --init: load the tensors whose name and shape match (another architecture) "
+                "and report what was loaded, new and ignored");
+  app->add_flag("--no-val", options->no_val,
+                "train without validation (no best.ckpt); needed when --data has no val/ split");
   app->add_option("--device", options->device, "cpu, cuda or cuda:N (run.device)");
   app->add_option("--threads", options->threads, "torch + OpenBLAS threads (run.threads)")
       ->check(CLI::NonNegativeNumber);

@@ -1,0 +1,120 @@
+#include "jp/train/warm_start.h"
+
+#include <openssl/evp.h>
+#include <torch/torch.h>
+
+#include <cstdio>
+#include <memory>
+#include <set>
+#include <unordered_map>
+
+namespace jp::train {
+
+namespace {
+
+std::string shape_text(c10::IntArrayRef sizes) {
+  std::string out = "[";
+  for (size_t i = 0; i < sizes.size(); ++i) out += (i ? ", " : "") + std::to_string(sizes[i]);
+  return out + "]";
+}
+
+std::string first_names(const std::vector<std::string>& names, size_t limit = 5) {
+  std::string out;
+  for (size_t i = 0; i < names.size() && i < limit; ++i) out += (i ? ", " : "") + names[i];
+  if (names.size() > limit) out += ", ... (" + std::to_string(names.size()) + " in all)";
+  return out;
+}
+
+}  // namespace
+
+Expected<StateDict> read_model_weights(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return Error(path.string() + ": no such file");
+  auto ours = load_checkpoint(path);
+  if (ours) return std::move(ours->model);
+  auto state = read_state_dict_file(path);
+  if (state) return state;
+  return Error(path.string() + ": neither a jointpred checkpoint (" + ours.error() +
+               ") nor a SIMPL / plain state dict (" + state.error() + ")");
+}
+
+std::string WarmStartReport::summary() const {
+  std::string out = "loaded " + std::to_string(loaded) + " of " + std::to_string(model_tensors) +
+                    " tensors, " + std::to_string(fresh.size()) + " new";
+  if (!fresh.empty()) out += " (" + first_names(fresh) + ")";
+  out += ", " + std::to_string(ignored.size()) + " ignored";
+  if (!ignored.empty()) out += " (" + first_names(ignored) + ")";
+  return out;
+}
+
+Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const StateDict& weights,
+                                           bool partial, const std::string& source) {
+  if (!partial) {
+    JP_RETURN_IF_ERROR(load_state_dict(module, weights, source));
+    WarmStartReport report;
+    report.model_tensors = static_cast<int64_t>(module_state_dict(module).size());
+    report.loaded = report.model_tensors;
+    return report;
+  }
+  WarmStartReport report;
+  std::unordered_map<std::string, const torch::Tensor*> by_name;
+  std::set<std::string> used;
+  for (const auto& [name, tensor] : weights) by_name.emplace(name, &tensor);
+  torch::NoGradGuard no_grad;
+  const StateDict targets = module_state_dict(module);
+  report.model_tensors = static_cast<int64_t>(targets.size());
+  for (const auto& [name, target] : targets) {
+    const auto found = by_name.find(name);
+    if (found == by_name.end()) {
+      report.fresh.push_back(name);
+      continue;
+    }
+    const torch::Tensor& source_tensor = *found->second;
+    if (source_tensor.sizes() != target.sizes()) {
+      report.fresh.push_back(name);
+      report.ignored.push_back(name + " (file " + shape_text(source_tensor.sizes()) + ", model " +
+                               shape_text(target.sizes()) + ")");
+      used.insert(name);
+      continue;
+    }
+    torch::Tensor view = target;  // shares the parameter's storage
+    view.copy_(source_tensor.to(target.device(), target.scalar_type()));
+    used.insert(name);
+    ++report.loaded;
+  }
+  for (const auto& [name, tensor] : weights) {
+    if (!used.count(name)) report.ignored.push_back(name);
+  }
+  if (report.loaded == 0) {
+    return Error(source + ": --init-partial: no tensor of the file matches the model by name and "
+                 "shape (" + std::to_string(weights.size()) + " in the file)");
+  }
+  return report;
+}
+
+Expected<std::string> sha256_file_hex(const std::filesystem::path& path) {
+  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!file) return Error(path.string() + ": cannot open");
+  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) {
+    return Error("sha256: OpenSSL could not start a digest");
+  }
+  std::vector<unsigned char> buffer(1 << 20);
+  size_t n = 0;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), file.get())) > 0) {
+    if (EVP_DigestUpdate(ctx.get(), buffer.data(), n) != 1) return Error("sha256: digest failed");
+  }
+  if (std::ferror(file.get())) return Error(path.string() + ": read error");
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int size = 0;
+  if (EVP_DigestFinal_ex(ctx.get(), digest, &size) != 1) return Error("sha256: digest failed");
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < size; ++i) {
+    out += hex[digest[i] >> 4];
+    out += hex[digest[i] & 15];
+  }
+  return out;
+}
+
+}  // namespace jp::train

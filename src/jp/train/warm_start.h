@@ -1,0 +1,41 @@
+// Warm starts (`train --init FILE [--init-partial]`): a new run whose weights come from a
+// checkpoint, with a fresh optimizer and schedule.
+//
+// The file may be a jointpred training checkpoint (its model weights), a SIMPL reference .ckpt
+// ({epoch, state_dict, opt_state}) or a plain {name: tensor} .pt. Exact mode needs every tensor
+// of the model, by name and shape, and nothing else (the error names the first mismatches);
+// partial mode (a different architecture, e.g. a joint model or the CVAE's encoders from a
+// trained SIMPL) copies every tensor whose name and shape match and reports what it loaded,
+// what is new and what it ignored.
+#pragma once
+
+#include <torch/nn/module.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "jp/core/status.h"
+#include "jp/train/checkpoint.h"
+
+namespace jp::train {
+
+// The model weights of any of the three formats; the error names the file and why it is none.
+Expected<StateDict> read_model_weights(const std::filesystem::path& path);
+
+struct WarmStartReport {
+  int64_t loaded = 0;                 // tensors copied
+  int64_t model_tensors = 0;          // parameters + buffers of the model
+  std::vector<std::string> fresh;     // model tensors the file does not have (kept as initialised)
+  std::vector<std::string> ignored;   // file tensors not used: unknown names or other shapes
+  std::string summary() const;        // "loaded 200 of 240 tensors, 40 new, 3 ignored (a, b, c)"
+};
+
+Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const StateDict& weights,
+                                           bool partial, const std::string& source);
+
+// Lower-case hex SHA-256 of a file's bytes (OpenSSL), recorded with the run's configuration.
+Expected<std::string> sha256_file_hex(const std::filesystem::path& path);
+
+}  // namespace jp::train
