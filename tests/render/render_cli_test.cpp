@@ -118,7 +118,7 @@ TEST(PlotRunCli, RendersAndRejectsMalformed) {
   std::filesystem::create_directories(good);
   std::string text;
   for (int epoch = 0; epoch < 5; ++epoch) {
-    text += "{\"epoch\":" + std::to_string(epoch) +
+    text += "{\"epoch\":" + std::to_string(epoch + 1) +
             ",\"lr\":0.001,\"train_loss\":" + std::to_string(2.0 / (epoch + 1)) +
             ",\"train_cls\":0.1,\"train_reg\":0.2,\"train_yaw\":0.0,\"train_scenes\":10,"
             "\"train_seconds\":1.0,\"validated\":true,\"val_loss\":1.5,\"val_cls\":0.1,"
@@ -130,7 +130,7 @@ TEST(PlotRunCli, RendersAndRejectsMalformed) {
   ASSERT_TRUE(jp::write_file_atomic(good / "metrics.jsonl", text));
   const auto bad = dir / "run_bad";
   std::filesystem::create_directories(bad);
-  ASSERT_TRUE(jp::write_file_atomic(bad / "metrics.jsonl", text + "{\"epoch\": 5, \"lr\"\n"));
+  ASSERT_TRUE(jp::write_file_atomic(bad / "metrics.jsonl", text + "{\"epoch\": 6, \"lr\"\n"));
 
   const auto fig = dir / "curves.png";
   const auto ok = run("plot-run " + good.string() + " " + good.string() + " --out " + fig.string());

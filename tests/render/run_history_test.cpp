@@ -12,6 +12,7 @@
 namespace jp::render {
 namespace {
 
+// `epoch` as written in metrics.jsonl: counted from 1.
 std::string record(int epoch, bool validated, double train_loss, bool best = false) {
   std::string line = "{\"epoch\":" + std::to_string(epoch) +
                      ",\"lr\":0.001,\"train_loss\":" + std::to_string(train_loss) +
@@ -31,22 +32,22 @@ std::string record(int epoch, bool validated, double train_loss, bool best = fal
 }
 
 TEST(RunHistory, ParsesEpochsInOrder) {
-  const std::string text = record(1, true, 2.0, true) + "\n\n" + record(0, false, 3.0) + "\n";
+  const std::string text = record(2, true, 2.0, true) + "\n\n" + record(1, false, 3.0) + "\n";
   const auto history = parse_run_history(text, "run/metrics.jsonl");
   ASSERT_TRUE(history) << history.error();
   ASSERT_EQ(history->epochs.size(), 2u);
-  EXPECT_EQ(history->epochs[0].epoch, 0);
+  EXPECT_EQ(history->epochs[0].epoch, 1);
   EXPECT_FALSE(history->epochs[0].val);
   EXPECT_DOUBLE_EQ(history->epochs[0].train_loss, 3.0);
-  EXPECT_EQ(history->epochs[1].epoch, 1);
+  EXPECT_EQ(history->epochs[1].epoch, 2);
   ASSERT_TRUE(history->epochs[1].val);
-  EXPECT_DOUBLE_EQ(history->epochs[1].val->minfde_k, 2.0);
+  EXPECT_NEAR(history->epochs[1].val->minfde_k, 1.0 + 2.0 / 3.0, 1e-6);
   EXPECT_EQ(history->epochs[1].val->scenes, 16);
   EXPECT_TRUE(history->epochs[1].best);
 }
 
 TEST(RunHistory, ARepeatedEpochKeepsTheLastRecord) {
-  const std::string text = record(0, false, 3.0) + "\n" + record(0, false, 2.5) + "\n";
+  const std::string text = record(1, false, 3.0) + "\n" + record(1, false, 2.5) + "\n";
   const auto history = parse_run_history(text, "m.jsonl");
   ASSERT_TRUE(history);
   ASSERT_EQ(history->epochs.size(), 1u);
@@ -54,7 +55,7 @@ TEST(RunHistory, ARepeatedEpochKeepsTheLastRecord) {
 }
 
 TEST(RunHistory, NullIsAGap) {
-  std::string line = record(0, true, 1.0);
+  std::string line = record(1, true, 1.0);
   const std::string key = "\"val_loss\":";
   const size_t at = line.find(key) + key.size();
   line.replace(at, line.find(',', at) - at, "null");
@@ -71,18 +72,19 @@ void expect_error(const std::string& text, const std::string& expected) {
 
 TEST(RunHistory, MalformedLinesNameLineAndCause) {
   expect_error("", "m.jsonl: no epoch records");
-  expect_error(record(0, false, 1.0) + "\n{\"epoch\": 1,", "m.jsonl:2: not valid JSON");
+  expect_error(record(1, false, 1.0) + "\n{\"epoch\": 1,", "m.jsonl:2: not valid JSON");
   expect_error("[1, 2]", "m.jsonl:1: expected a JSON object");
-  std::string no_loss = record(0, false, 1.0);
+  std::string no_loss = record(1, false, 1.0);
   no_loss.erase(no_loss.find("\"train_loss\""), no_loss.find("\"train_cls\"") - no_loss.find("\"train_loss\""));
   expect_error(no_loss, "m.jsonl:1: missing key 'train_loss'");
-  std::string text_epoch = record(0, false, 1.0);
-  text_epoch.replace(text_epoch.find("\"epoch\":0"), 9, "\"epoch\":\"0\"");
+  std::string text_epoch = record(1, false, 1.0);
+  text_epoch.replace(text_epoch.find("\"epoch\":1"), 9, "\"epoch\":\"1\"");
   expect_error(text_epoch, "m.jsonl:1: 'epoch' must be an integer");
-  std::string missing_val = record(0, true, 1.0);
+  expect_error(record(0, false, 1.0), "m.jsonl:1: 'epoch' must be >= 1 (epochs count from 1)");
+  std::string missing_val = record(1, true, 1.0);
   missing_val.erase(missing_val.find(",\"val_mr_k\""), 14);
   expect_error(missing_val, "m.jsonl:1: missing key 'val_mr_k'");
-  std::string bad_flag = record(0, false, 1.0);
+  std::string bad_flag = record(1, false, 1.0);
   bad_flag.replace(bad_flag.find("\"validated\":false"), 17, "\"validated\":0");
   expect_error(bad_flag, "m.jsonl:1: 'validated' must be true or false");
 }
@@ -91,7 +93,7 @@ TEST(RunHistory, ReadsARunFolder) {
   const auto dir = jp::testing::make_temp_dir("jp-run");
   const auto run = dir / "simpl_small";
   std::filesystem::create_directories(run);
-  ASSERT_TRUE(write_file_atomic(run / "metrics.jsonl", record(0, true, 1.0) + "\n"));
+  ASSERT_TRUE(write_file_atomic(run / "metrics.jsonl", record(1, true, 1.0) + "\n"));
   const auto history = read_run_history(run);
   ASSERT_TRUE(history) << history.error();
   EXPECT_EQ(history->name, "simpl_small");
@@ -104,8 +106,8 @@ TEST(CurvePlot, RendersSeveralRunsToPngAndSvg) {
   std::string a;
   std::string b;
   for (int epoch = 0; epoch < 12; ++epoch) {
-    a += record(epoch, epoch % 2 == 1, 3.0 / (epoch + 1), epoch == 11) + "\n";
-    b += record(epoch, epoch % 3 == 2, 2.5 / (epoch + 1) + 0.2, epoch == 8) + "\n";
+    a += record(epoch + 1, epoch % 2 == 1, 3.0 / (epoch + 1), epoch == 11) + "\n";
+    b += record(epoch + 1, epoch % 3 == 2, 2.5 / (epoch + 1) + 0.2, epoch == 8) + "\n";
   }
   auto run_a = parse_run_history(a, "a");
   auto run_b = parse_run_history(b, "b");
@@ -125,7 +127,7 @@ TEST(CurvePlot, RendersSeveralRunsToPngAndSvg) {
 }
 
 TEST(CurvePlot, RunWithoutValidationStillDraws) {
-  const auto run = parse_run_history(record(0, false, 1.0) + "\n" + record(1, false, 0.8), "r");
+  const auto run = parse_run_history(record(1, false, 1.0) + "\n" + record(1, false, 0.8), "r");
   ASSERT_TRUE(run);
   auto canvas = Canvas::image(900, 600);
   ASSERT_TRUE(canvas);

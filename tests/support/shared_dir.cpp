@@ -53,7 +53,12 @@ void remove_temp_dirs() {
 
 std::filesystem::path make_temp_dir(const std::string& prefix) {
   static std::once_flag once;
-  std::call_once(once, [] { std::atexit(remove_temp_dirs); });
+  // The list first, then the exit handler: handlers and static destructors run in reverse
+  // order, so the list must outlive remove_temp_dirs (else it reads a destroyed vector).
+  std::call_once(once, [] {
+    temp_dirs();
+    std::atexit(remove_temp_dirs);
+  });
   std::random_device device;
   const auto dir = std::filesystem::temp_directory_path() /
                    (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(device()));

@@ -2,6 +2,7 @@
 // the thread count, and the round trip through our own reader (src/jp/av2): every loaded
 // scenario equals what the generator made, every map parses and yields centerlines, the test
 // split carries no future rows.
+#include "jp/core/dir_lock.h"
 #include "jp/synth/dataset_writer.h"
 
 #include <gtest/gtest.h>
@@ -21,11 +22,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Relative path -> file contents of every regular file under root.
+// Relative path -> file contents of every regular file under root: the data set (the writer's
+// lock file, core/dir_lock.h, is not part of it).
 std::map<std::string, std::string> read_tree(const fs::path& root) {
   std::map<std::string, std::string> files;
   for (const auto& entry : fs::recursive_directory_iterator(root)) {
-    if (!entry.is_regular_file()) continue;
+    if (!entry.is_regular_file() || entry.path().filename() == jp::kDirLockName) continue;
     std::ifstream in(entry.path(), std::ios::binary);
     files[fs::relative(entry.path(), root).generic_string()] =
         std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "jp/av2/dataset.h"
+#include "jp/core/dir_lock.h"
 #include "support/shared_dir.h"
 
 #ifndef JP_BINARY
@@ -52,7 +53,8 @@ Result run(const std::string& args) {
 std::map<std::string, std::string> read_tree(const fs::path& root) {
   std::map<std::string, std::string> files;
   for (const auto& entry : fs::recursive_directory_iterator(root)) {
-    if (entry.is_regular_file())
+    // The data set, not the writer's lock file (core/dir_lock.h).
+    if (entry.is_regular_file() && entry.path().filename() != jp::kDirLockName)
       files[fs::relative(entry.path(), root).generic_string()] = slurp(entry.path());
   }
   return files;

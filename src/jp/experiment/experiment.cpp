@@ -361,8 +361,13 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(options.out, "experiment folder"));
   remove_stale_temp_files(options.out);
   std::error_code ec;
+  for (const char* split : {"train", "val"}) {
+    if (!fs::is_directory(options.data / split, ec)) {
+      return Error(options.data.string() + ": needs train/ and val/ splits");
+    }
+  }
   const fs::path val_data = options.data / "val";
-  if (!fs::is_directory(val_data, ec) || data::is_scene_cache(val_data)) {
+  if (data::is_scene_cache(val_data)) {
     return Error(val_data.string() + ": evaluation needs the AV2 scenario files of the val split");
   }
   JP_ASSIGN_OR_RETURN(auto timing_scenes, load_timing_scenes(val_data, options.max_timing_scenes));
