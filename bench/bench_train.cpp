@@ -74,6 +74,71 @@ BENCHMARK(BM_TrainStep)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// BM_TrainStepPath/<path>/<N_a>/<N_l>: the same step with the SFT layers on path 0 (reference:
+// the reference's own [N, N, 3D] maths, in process) or 1 (factorized, the trainer's default), and
+// BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
+// the training issue (training step / reference step, training step / inference forward).
+void BM_TrainStepPath(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const auto path = state.range(0) == 0 ? jp::models::FusionPath::kReference
+                                        : jp::models::FusionPath::kFactorized;
+  const int64_t na = state.range(1), nl = state.range(2);
+  torch::manual_seed(0);
+  jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
+  model->train();
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
+  const auto batch = random_scene(na, nl);
+  const auto targets = random_targets(na);
+  using Clock = std::chrono::steady_clock;
+  double forward_s = 0, backward_s = 0, adam_s = 0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    const auto out = model->forward(batch);
+    const auto terms = jp::losses::simpl_loss(out, targets);
+    const auto t1 = Clock::now();
+    adam.zero_grad();
+    terms.loss.backward();
+    const auto t2 = Clock::now();
+    adam.step();
+    benchmark::DoNotOptimize(terms.loss.item<float>());
+    const auto t3 = Clock::now();
+    forward_s += std::chrono::duration<double>(t1 - t0).count();
+    backward_s += std::chrono::duration<double>(t2 - t1).count();
+    adam_s += std::chrono::duration<double>(t3 - t2).count();
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["forward_ms"] = 1e3 * forward_s / n;
+  state.counters["backward_ms"] = 1e3 * backward_s / n;
+  state.counters["adam_ms"] = 1e3 * adam_s / n;
+  state.SetLabel(jp::models::to_string(path));
+}
+BENCHMARK(BM_TrainStepPath)
+    ->ArgsProduct({{0, 1}, {16}, {64}})
+    ->ArgsProduct({{0, 1}, {32}, {128}})
+    ->ArgsProduct({{0, 1}, {64}, {256}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_ForwardFused(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int64_t na = state.range(0), nl = state.range(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model;
+  model->eval();
+  const auto batch = random_scene(na, nl);
+  c10::InferenceMode inference;
+  for (auto _ : state) {
+    const auto out = model->forward(batch);
+    benchmark::DoNotOptimize(out.trajectories.data_ptr<float>());
+  }
+}
+BENCHMARK(BM_ForwardFused)
+    ->Args({16, 64})
+    ->Args({32, 128})
+    ->Args({64, 256})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 void BM_ForwardVsRecombine(benchmark::State& state) {
   jp::models::set_num_threads(1);
   const int64_t na = state.range(0);
@@ -113,3 +178,4 @@ BENCHMARK(BM_ForwardVsRecombine)->Arg(2)->Arg(10)->Arg(30)->Arg(60)->Unit(benchm
 }  // namespace
 
 BENCHMARK_MAIN();
+

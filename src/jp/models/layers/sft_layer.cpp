@@ -25,6 +25,13 @@ torch::nn::LayerNorm make_layer_norm(int64_t dim) {
 
 const float* fptr(const torch::Tensor& t) { return t.data_ptr<float>(); }
 
+// The first `rows` rows of `t` along `dim`; `t` itself when that is all of it. Under autograd a
+// narrow() is never free: its backward zero-fills a tensor of the full size and copies the
+// gradient into it (measured: a sixth of a training step's backward at N = 80).
+torch::Tensor leading(const torch::Tensor& t, int64_t dim, int64_t rows) {
+  return rows == t.size(dim) ? t : t.narrow(dim, 0, rows);
+}
+
 }  // namespace
 
 SftLayerImpl::SftLayerImpl(const SftLayerOptions& options) : options_(options) {
@@ -148,8 +155,8 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
   JP_CHECK(edge.dim() == 3 && edge.size(0) >= recv_rows && edge.size(1) == n &&
                edge.size(2) == de,
            "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
-  auto node_rows = node.narrow(0, 0, recv_rows);
-  auto edge_rows_in = edge.narrow(0, 0, recv_rows);
+  auto node_rows = leading(node, 0, recv_rows);
+  auto edge_rows_in = leading(edge, 0, recv_rows);
 
   // memory[j, i] = relu(LN(W_e E[j, i] + (W_s x_j + b) + W_t x_i)): the [N, N, 3D] concat of the
   // reference is never built (design.md §4).
@@ -162,8 +169,8 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
 
   SftLayerOutput out;
   if (options_.update_edge()) {
-    auto e_in = edge.narrow(0, 0, edge_rows);
-    out.edge = norm_edge_(e_in + proj_edge_->forward(memory.narrow(0, 0, edge_rows)));
+    auto e_in = leading(edge, 0, edge_rows);
+    out.edge = norm_edge_(e_in + proj_edge_->forward(leading(memory, 0, edge_rows)));
   } else {
     out.edge = edge;
   }
@@ -199,18 +206,18 @@ SftLayerOutput SftLayerImpl::forward_batched(const torch::Tensor& node,
                edge.size(1) >= recv_rows && edge.size(2) == n && edge.size(3) == de,
            "SftLayer: batched edge must be [", copies, " or 1, >= ", recv_rows, ", ", n, ", ",
            de, "], got ", edge.sizes());
-  auto node_rows = node.narrow(1, 0, recv_rows);  // [C, R, D]
+  auto node_rows = leading(node, 1, recv_rows);  // [C, R, D]
   const auto& w = memory_linear_->weight;
   auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [C, R, D]
   auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [C, N, D]
-  auto pre = at::matmul(edge.narrow(1, 0, recv_rows), w.narrow(1, 0, de).t()) +
+  auto pre = at::matmul(leading(edge, 1, recv_rows), w.narrow(1, 0, de).t()) +
              recv.unsqueeze(2) + send.unsqueeze(1);                              // [C, R, N, D]
   auto memory = memory_norm_(pre).relu();
 
   SftLayerOutput out;
   if (options_.update_edge()) {
-    auto e_in = edge.narrow(1, 0, edge_rows);
-    out.edge = norm_edge_(e_in + proj_edge_->forward(memory.narrow(1, 0, edge_rows)));
+    auto e_in = leading(edge, 1, edge_rows);
+    out.edge = norm_edge_(e_in + proj_edge_->forward(leading(memory, 1, edge_rows)));
   } else {
     out.edge = edge;
   }
