@@ -117,15 +117,14 @@ int run_train(const TrainOptions& options) {
   const bool rank0 = !comm || comm->rank() == 0;
 
   // Validation data or the explicit choice to go without, found out before anything is written.
+  const std::string no_validation =
+      options.data + ": no validation split (a val/ folder beside train/); give --val-data DIR, "
+      "or --no-val to train without validation (no best.ckpt)";
   if (!options.no_val && options.val_data.empty() && fs::exists(options.data)) {
     const fs::path data_dir = options.data;
     const bool has_val = !data::is_scene_cache(data_dir) &&
                          (data::is_scene_cache(data_dir / "val") || fs::is_directory(data_dir / "val"));
-    if (!has_val) {
-      throw CommandError(options.data + ": no validation split (a val/ folder beside train/); "
-                         "give --val-data DIR, or --no-val to train without validation (no "
-                         "best.ckpt)");
-    }
+    if (!has_val) throw CommandError(no_validation);
   }
 
   // One writer per run folder (rank 0 writes it); a second `train --out` of the same folder is
@@ -151,7 +150,7 @@ int run_train(const TrainOptions& options) {
       if (data.train_cache.empty()) {
         return Error(options.data + ": neither a scene cache nor a folder with a train/ split");
       }
-      if (options.val_data.empty()) {
+      if (options.val_data.empty() && !options.no_val) {
         auto val = data::prepare_split_cache(data_dir, "val", run_dir / "cache", config->run.threads);
         if (!val) return Error(val.error());
         data.val_cache = *val;
@@ -162,10 +161,8 @@ int run_train(const TrainOptions& options) {
       if (!val) return Error("--val-data: " + val.error());
       data.val_cache = *val;
     }
-    if (data.val_cache.empty() && !options.no_val) {
-      return Error(options.data + ": no validation split (a val/ folder beside train/); give "
-                   "--val-data DIR, or --no-val to train without validation (no best.ckpt)");
-    }  // (checked before the run folder was created too; this covers an empty val/ folder)
+    // (Checked before the run folder was locked too; this covers a val/ that is no data set.)
+    if (data.val_cache.empty() && !options.no_val) return Error(no_validation);
     if (!data.val_cache.empty() && options.no_val) {
       log::warn("train: --no-val: the validation data {} is not used", data.val_cache.string());
       data.val_cache.clear();
@@ -229,7 +226,8 @@ Command add_train_command(CLI::App& root) {
                 "with --init: load the tensors whose name and shape match (another architecture) "
                 "and report what was loaded, new and ignored");
   app->add_flag("--no-val", options->no_val,
-                "train without validation (no best.ckpt); needed when --data has no val/ split");
+                "train without validation (no best.ckpt); needed when --data has no val/ split "
+                "(give it again with --resume)");
   app->add_option("--device", options->device, "cpu, cuda or cuda:N (run.device)");
   app->add_option("--threads", options->threads, "torch + OpenBLAS threads (run.threads)")
       ->check(CLI::NonNegativeNumber);
