@@ -254,7 +254,17 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
     const auto out = model->forward(batch, any);
     EXPECT_EQ(out.trajectories.sizes(), torch::IntArrayRef({5, k, 60, 2}));
     EXPECT_EQ(out.scene_probs.sizes(), torch::IntArrayRef({2, k}));
-    EXPECT_NEAR(out.scene_probs[0][0].item<double>(), 1.0 / static_cast<double>(k), 1e-6);
+    // Within 1e-4 of uniform, strictly decreasing from world 1, summing to 1, the same for every
+    // actor and scene (av2's loader sorts worlds by probability: no ties to break unstably).
+    const auto p = out.scene_probs.to(torch::kFloat64);
+    EXPECT_NEAR(p[0][0].item<double>(), 1.0 / static_cast<double>(k), 1e-4);
+    EXPECT_NEAR(p.sum(1).max().item<double>(), 1.0, 1e-6);
+    EXPECT_NEAR(p.sum(1).min().item<double>(), 1.0, 1e-6);
+    for (int64_t i = 1; i < k; ++i) {
+      EXPECT_LT(p[0][i].item<double>(), p[0][i - 1].item<double>()) << k << " " << i;
+    }
+    EXPECT_EQ(jp::testing::max_abs_diff(out.probs, out.scene_probs[0].expand({5, k})), 0.0);
+    EXPECT_EQ(jp::testing::max_abs_diff(out.scene_probs[1], out.scene_probs[0]), 0.0);
   }
   // The batched decoding of K copies equals decoding each sample alone: world 1 of K = 5 (the
   // mean) equals the mean-only decoding with K = 1.

@@ -46,7 +46,7 @@ struct PreprocessOptions {
   std::string out;              // cache folder (exclusive with export_pt)
   std::string export_pt;        // folder for <id>.pt / <id>.json
   std::string checkpoint;       // with export_pt: add the model outputs of this checkpoint
-  int threads = 0;              // workers and torch/OpenBLAS threads; 0: hardware concurrency
+  int threads = 0;              // workers (0: every core); N >= 1 also torch/OpenBLAS threads
   int scenes_per_shard = 256;   // cache shard size
   bool fix_far_filter = false;  // SceneOptions::far_filter_observed_steps_only (quirk 8B.2)
   std::string degenerate_lanes = "fallback";  // DegenerateLanePolicy
@@ -246,7 +246,10 @@ Command add_preprocess_command(CLI::App& root) {
   command.app->add_option("--checkpoint", options->checkpoint,
                           "with --export-pt: add the eval-mode SIMPL outputs out_cls, out_reg, out_vel, "
                           "out_param of this checkpoint (.ckpt, plain .pt or ours)");
-  command.app->add_option("--threads", options->threads, "worker threads, also torch intra-op and OpenBLAS threads (0: all cores)")
+  command.app
+      ->add_option("--threads", options->threads,
+                   "worker threads (default and 0: every core); N >= 1 also sets torch + OpenBLAS "
+                   "threads (default 1)")
       ->check(CLI::Range(0, 1024));
   command.app->add_option("--shard-size", options->scenes_per_shard, "scenarios per cache shard")
       ->check(CLI::Range(1, 1 << 20));

@@ -194,6 +194,17 @@ ModelOutput CvaeModelImpl::decode(const torch::Tensor& latents, const Encoded& e
   return pred_net->decode(fused.reshape({-1, fused.size(-1)}));  // [C * sum N_a] rows, K = 1
 }
 
+torch::Tensor cvae_world_probabilities(int64_t k) {
+  JP_CHECK(k >= 1, "cvae_world_probabilities: K must be >= 1");
+  const double uniform = 1.0 / static_cast<double>(k);
+  const double delta = 1e-4 / static_cast<double>(k);
+  auto p = torch::empty({k}, torch::kFloat64);
+  for (int64_t i = 0; i < k; ++i) {
+    p[i] = uniform + delta * (0.5 * static_cast<double>(k - 1) - static_cast<double>(i));
+  }
+  return p.to(torch::kFloat32);
+}
+
 ModelOutput CvaeModelImpl::forward(const data::SceneBatch& batch, const ForwardOptions& options) {
   const auto enc = encode(batch);
   const int64_t total = enc.actors.size(0);
@@ -238,10 +249,14 @@ ModelOutput CvaeModelImpl::forward(const data::SceneBatch& batch, const ForwardO
   out.trajectories = to_modes(decoded.trajectories, steps);
   out.velocities = to_modes(decoded.velocities, steps);
   out.control_points = to_modes(decoded.control_points, points);
-  // Samples of the prior are equally likely draws: uniform world probabilities.
-  out.probs = torch::full({total, k}, 1.0 / static_cast<double>(k), enc.actors.options());
-  out.scene_logits = torch::zeros({scenes, k}, enc.actors.options());
-  out.scene_probs = torch::full({scenes, k}, 1.0 / static_cast<double>(k), enc.actors.options());
+  // Samples of the prior are equally likely draws, but equal probabilities let a reader's unstable
+  // sort (av2's submission loader sorts worlds by probability) permute the worlds differently per
+  // actor. So world k gets 1/K + delta ((K - 1) / 2 - k), delta = 1e-4 / K: strictly decreasing
+  // (world 1, the prior mean when mean_first, is the most probable), summing to 1, within 1e-4 of
+  // uniform.
+  out.scene_probs = cvae_world_probabilities(k).to(enc.actors.options()).unsqueeze(0).repeat({scenes, 1});
+  out.scene_logits = out.scene_probs.log();
+  out.probs = out.scene_probs.narrow(0, 0, 1).expand({total, k}).contiguous();
   return out;
 }
 

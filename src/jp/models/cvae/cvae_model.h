@@ -59,6 +59,11 @@ torch::Tensor gaussian_kl(const LatentGaussian& q, const LatentGaussian& p);
 // before the first), zero when either end is invalid.
 torch::Tensor future_features(const torch::Tensor& pos_fut, const torch::Tensor& has_fut);
 
+// The world probabilities of K prior samples: 1/K + (1e-4 / K) ((K - 1) / 2 - k) for world
+// k = 0..K-1 (float32, [K]): strictly decreasing, summing to 1, within 1e-4 of uniform, so that
+// no reader that sorts worlds by probability can reorder them differently per actor.
+torch::Tensor cvae_world_probabilities(int64_t k);
+
 class CvaeModelImpl : public MotionModelImpl {
  public:
   explicit CvaeModelImpl(const CvaeOptions& options = {});
