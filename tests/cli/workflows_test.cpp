@@ -344,6 +344,26 @@ TEST_F(Workflows, ExperimentRefusesTooFewTimingScenesBeforeTraining) {
   EXPECT_FALSE(fs::exists(out / "cache")) << "nothing preprocessed";
 }
 
+// An unusable device is one line before any work: no run folder, no cache, no prediction file.
+// (This machine class has no GPU: `cuda` is unusable here; a typo is unusable everywhere.)
+TEST_F(Workflows, AnUnusableDeviceIsOneLineBeforeAnyWork) {
+  const fs::path out = path("device-run");
+  for (const std::string device : {"cuda", "cuda:3", "gpu", "cuda:x"}) {
+    const auto train = run("train --config " + config() + " --data " + data() + " --out " +
+                           out.string() + " --device " + device + kTiny);
+    EXPECT_EQ(train.exit_code, 1) << device;
+    EXPECT_EQ(lines(train.err), 1) << device << ": " << train.err;
+    EXPECT_NE(train.err.find("device"), std::string::npos) << train.err;
+    EXPECT_FALSE(fs::exists(out)) << device;
+    const auto predict = run("predict --checkpoint " + path("base-run") + "/last.ckpt --data " +
+                             data() + " --out " + path("device.json") + " --device " + device);
+    EXPECT_EQ(predict.exit_code, 1) << device;
+    EXPECT_EQ(lines(predict.err), 1) << device << ": " << predict.err;
+    EXPECT_NE(predict.err.find("device '" + device + "'"), std::string::npos) << predict.err;
+    EXPECT_FALSE(fs::exists(path("device.json")));
+  }
+}
+
 // ---- 7. Evaluating a set that holds test-split scenes --------------------------------------
 
 TEST_F(Workflows, EvalLeavesOutScenesWithoutGroundTruthAndCountsThem) {

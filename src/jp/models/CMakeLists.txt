@@ -3,6 +3,7 @@ jp_add_library(models
     simpl_options.cpp
     model_output.cpp
     threads.cpp
+    device.cpp
     layers/mlp.cpp
     layers/res1d.cpp
     layers/conv1d_kernels.cpp

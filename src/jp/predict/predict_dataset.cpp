@@ -10,6 +10,7 @@
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/data/scene_tensors.h"
+#include "jp/models/device.h"
 #include "jp/models/threads.h"
 #include "jp/predict/predictor.h"
 #include "jp/scene/simpl_scene.h"
@@ -63,8 +64,7 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
   forward.num_samples = generative ? options.num_worlds : 0;
   forward.mean_first = options.mean_first;
   torch::manual_seed(options.seed);
-  const torch::Device device = options.device == "cpu" ? torch::Device(torch::kCPU)
-                                                       : torch::Device(options.device);
+  JP_ASSIGN_OR_RETURN(const torch::Device device, models::parse_device(options.device));
   JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(options.data));
   PredictResult result;
   result.model_description = loaded.description;

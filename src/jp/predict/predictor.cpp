@@ -9,6 +9,7 @@
 #include "jp/core/log.h"
 #include "jp/data/collate.h"
 #include "jp/core/check.h"
+#include "jp/models/device.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/train/checkpoint.h"
@@ -22,11 +23,9 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
   if (!std::filesystem::is_regular_file(checkpoint, ec)) {
     return Error(checkpoint.string() + ": no such checkpoint file");
   }
-  torch::Device device(torch::kCPU);
-  if (device_text != "cpu") {
-    if (!torch::cuda::is_available()) return Error("--device " + device_text + ": CUDA is not available");
-    device = torch::Device(device_text);
-  }
+  auto parsed = models::parse_device(device_text);
+  if (!parsed) return Error("--device: " + parsed.error());
+  const torch::Device device = *parsed;
   LoadedModel loaded;
   auto ours = train::load_checkpoint(checkpoint);
   if (ours) {

@@ -19,6 +19,7 @@
 #include "jp/core/dir_lock.h"
 #include "jp/core/interrupt.h"
 #include "jp/losses/training_loss.h"
+#include "jp/models/device.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint.h"
@@ -43,19 +44,6 @@ uint64_t batch_torch_seed(uint64_t seed, int64_t epoch, int64_t step, int64_t sl
   state = splitmix64(state) ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(step + 1));
   state = splitmix64(state) ^ (0xBF58476D1CE4E5B9ull * static_cast<uint64_t>(slot + 2));
   return splitmix64(state) >> 1;
-}
-
-Expected<torch::Device> parse_device(const std::string& text) {
-  if (text == "cpu") return torch::Device(torch::kCPU);
-  if (!torch::cuda::is_available()) {
-    return Error("run.device " + text + ": CUDA is not available (this LibTorch has no CUDA, or "
-                 "no GPU is visible)");
-  }
-  try {
-    return torch::Device(text);
-  } catch (const c10::Error&) {
-    return Error("run.device: '" + text + "' is not a device (cpu, cuda, cuda:N)");
-  }
 }
 
 nlohmann::ordered_json to_json(const EpochRecord& r) {
@@ -273,7 +261,11 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
     s.rank = comm->rank();
     s.world_size = comm->world_size();
   }
-  JP_ASSIGN_OR_RETURN(s.device, parse_device(config.run.device));
+  {
+    auto device = models::parse_device(config.run.device);
+    if (!device) return Error("run.device: " + device.error());
+    s.device = *device;
+  }
   if (comm && s.device.is_cuda() && !s.device.has_index()) {
     s.device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(comm->env().local_rank));
   }

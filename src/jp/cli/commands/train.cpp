@@ -24,6 +24,7 @@
 #include "jp/core/interrupt.h"
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
+#include "jp/models/device.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/communicator.h"
 #include "jp/train/trainer.h"
@@ -87,6 +88,9 @@ int run_train(const TrainOptions& options) {
     config = train::load_train_config(options.config, overrides);
   }
   if (!config) throw CommandError(config.error());
+  if (auto device = models::parse_device(config->run.device); !device) {
+    throw CommandError("run.device: " + device.error());  // before any data or folder is touched
+  }
   if (!config->init.checkpoint.empty() && !options.resume) {
     // The warm start must apply before anything is written: a missing, truncated or foreign
     // file is one line, and no run folder appears.
