@@ -1,15 +1,16 @@
 // `jointpred preprocess --data DIR --out CACHE [--threads N]`: the SIMPL preprocessing of a whole
 // AV2 tree into scene caches (data/scene_cache.h): a tree with train/ val/ test/ folders gives
-// one cache per split under CACHE (the splits are never merged), any other folder one cache, in parallel (each worker thread does whole
-// scenarios), with a progress bar and a summary; broken scenarios are skipped with the reason.
+// one cache per split under CACHE (the splits are never merged), any other folder one cache. It
+// runs in parallel (each worker thread does whole scenarios), with a progress bar and a summary;
+// broken scenarios are skipped with the reason.
 // `jointpred preprocess --data DIR --export-pt OUT_DIR [--checkpoint CKPT]`: one <id>.pt (golden
 // key layout, torch zip format) and <id>.json per scenario instead; with a checkpoint (SIMPL
 // reference .ckpt, plain {name: tensor} .pt, or our own training checkpoint of any model, built
 // from its stored configuration) also the eval-mode model outputs out_cls, out_reg, out_vel,
 // out_param (the golden stage-4 keys; out_vel / out_param where the decoder has them).
-// --threads N is the worker count and, together, torch's intra-op and OpenBLAS's thread count
-// (jp::models::set_num_threads); the model forward is serialised across workers so the two
-// pools never multiply (design.md §4).
+// --threads N is the worker count (default: every core) and, when given, torch's intra-op and
+// OpenBLAS's thread count too (else 1, models/threads.h); the model forward is serialised across
+// workers so the two pools never multiply (design.md §4).
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
