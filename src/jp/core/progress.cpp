@@ -77,7 +77,12 @@ void Progress::draw(bool final_line) {
     if (total_ > 0) {
       constexpr int kWidth = 30;
       const int filled = static_cast<int>(kWidth * std::min<double>(1.0, 1.0 * done_ / total_));
-      bar = "[" + std::string(filled, '#') + std::string(kWidth - filled, ' ') + "] ";
+      // Appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on the operator+
+      // chain.
+      bar += '[';
+      bar.append(static_cast<size_t>(filled), '#');
+      bar.append(static_cast<size_t>(kWidth - filled), ' ');
+      bar += "] ";
     }
     std::fprintf(stderr, "\r\033[2K%s %s%s %s %s", label_.c_str(), bar.c_str(), counts, timing,
                  suffix_.c_str());
