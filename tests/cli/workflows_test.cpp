@@ -112,6 +112,11 @@ TEST_F(Workflows, PreprocessKeepsTheSplitsAndTrainUsesThem) {
                                    path("no-val-run") + kTiny);
   ASSERT_EQ(explicit_choice.exit_code, 0) << explicit_choice.err;
   EXPECT_FALSE(fs::exists(fs::path(path("no-val-run")) / "best.ckpt"));
+  // The choice is part of the run (data.validate=false): a resume keeps it without the flag.
+  const auto resumed = run("train --resume --data " + (cache / "train").string() + " --out " +
+                           path("no-val-run") + " --set run.epochs=2");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_NE(resumed.out.find("trained 2 epochs"), std::string::npos) << resumed.out;
   // --val-data gives the validation set apart.
   const auto apart = run("train --config " + config() + " --data " + (cache / "train").string() +
                          " --val-data " + (cache / "val").string() + " --out " +

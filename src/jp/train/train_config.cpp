@@ -57,6 +57,7 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("data.drop_last", "drop the last incomplete training batch", &data.drop_last);
   r.add("data.max_train_scenes", "first N training scenes only, 0 = all", &data.max_train_scenes);
   r.add("data.max_val_scenes", "first N validation scenes only, 0 = all", &data.max_val_scenes);
+  r.add("data.validate", "validate (false: train --no-val, no best.ckpt)", &data.validate);
 
   r.add("init.checkpoint", "warm start: weights of this checkpoint (jointpred, SIMPL .ckpt, plain .pt)",
         &init.checkpoint);

@@ -54,6 +54,7 @@ struct DataConfig {
   bool drop_last = true;            // drop the last incomplete training batch (reference)
   int64_t max_train_scenes = 0;     // use only the first N training scenes; 0: all
   int64_t max_val_scenes = 0;       // use only the first N validation scenes; 0: all
+  bool validate = true;             // false: trained without validation on purpose (--no-val)
 };
 
 struct RunConfig {

@@ -57,6 +57,7 @@ int run_train(const TrainOptions& options) {
   const fs::path run_dir = options.out;
   std::vector<std::string> overrides = options.set;
   if (!options.device.empty()) overrides.push_back("run.device=" + options.device);
+  if (options.no_val) overrides.push_back("data.validate=false");
   if (options.threads >= 0) overrides.push_back("run.threads=" + std::to_string(options.threads));
 
   if (!options.init.empty()) {
@@ -88,6 +89,8 @@ int run_train(const TrainOptions& options) {
     config = train::load_train_config(options.config, overrides);
   }
   if (!config) throw CommandError(config.error());
+  // Without validation is a property of the run (data.validate, kept by --resume).
+  const bool no_val = !config->data.validate;
   if (auto device = models::parse_device(config->run.device); !device) {
     throw CommandError("run.device: " + device.error());  // before any data or folder is touched
   }
@@ -124,7 +127,7 @@ int run_train(const TrainOptions& options) {
   const std::string no_validation =
       options.data + ": no validation split (a val/ folder beside train/); give --val-data DIR, "
       "or --no-val to train without validation (no best.ckpt)";
-  if (!options.no_val && options.val_data.empty() && fs::exists(options.data)) {
+  if (!no_val && options.val_data.empty() && fs::exists(options.data)) {
     const fs::path data_dir = options.data;
     const bool has_val = !data::is_scene_cache(data_dir) &&
                          (data::is_scene_cache(data_dir / "val") || fs::is_directory(data_dir / "val"));
@@ -154,7 +157,7 @@ int run_train(const TrainOptions& options) {
       if (data.train_cache.empty()) {
         return Error(options.data + ": neither a scene cache nor a folder with a train/ split");
       }
-      if (options.val_data.empty() && !options.no_val) {
+      if (options.val_data.empty() && !no_val) {
         auto val = data::prepare_split_cache(data_dir, "val", run_dir / "cache", config->run.threads);
         if (!val) return Error(val.error());
         data.val_cache = *val;
@@ -166,8 +169,8 @@ int run_train(const TrainOptions& options) {
       data.val_cache = *val;
     }
     // (Checked before the run folder was locked too; this covers a val/ that is no data set.)
-    if (data.val_cache.empty() && !options.no_val) return Error(no_validation);
-    if (!data.val_cache.empty() && options.no_val) {
+    if (data.val_cache.empty() && !no_val) return Error(no_validation);
+    if (!data.val_cache.empty() && no_val) {
       log::warn("train: --no-val: the validation data {} is not used", data.val_cache.string());
       data.val_cache.clear();
     }
@@ -230,8 +233,8 @@ Command add_train_command(CLI::App& root) {
                 "with --init: load the tensors whose name and shape match (another architecture) "
                 "and report what was loaded, new and ignored");
   app->add_flag("--no-val", options->no_val,
-                "train without validation (no best.ckpt); needed when --data has no val/ split "
-                "(give it again with --resume)");
+                "train without validation (no best.ckpt; data.validate=false, which --resume "
+                "keeps); needed when --data has no val/ split");
   app->add_option("--device", options->device, "cpu, cuda or cuda:N (run.device)");
   app->add_option("--threads", options->threads, "torch + OpenBLAS threads (run.threads)")
       ->check(CLI::NonNegativeNumber);
