@@ -1,7 +1,7 @@
 // Evaluation and joint assembly per scenario, one core: AV2 metrics of one K = 6 forecast, and
 // marginal recombination (paper model (1)) of A actors with M = 6 modes into K = 6 worlds, for
 // A = 2..60 scored actors. The recombination cost is to be compared with the SIMPL forward pass
-// (reference median 188 ms per scene on this kind of machine, ../shared/golden/timing.md).
+// (reference median 188 ms per scene on this kind of machine, docs/simpl-spec.md §9).
 #include <benchmark/benchmark.h>
 
 #include <random>

@@ -3,10 +3,10 @@
 // (the time does not depend on them).
 //
 // BM_SimplForward/<path>/<N_a>/<N_l>: the forward pass of one scene with random inputs over the
-//   grid of simpl-reference.md §9 Table 1; counters: per-stage times (ms) of the same run, the
+//   grid of simpl-spec.md §9 Table 1; counters: per-stage times (ms) of the same run, the
 //   reference's 1/1 median (ref_ms) and the speed-up ref_ms / ours.
 // BM_SimplForwardScene/<path>/<id>: the forward on the golden inputs of each shared scenario
-//   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = golden/timing.md column (c).
+//   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = docs/simpl-spec.md §9 Table 3 column (c).
 // BM_SimplForwardVsReferencePath/...: the same grid and scenes, the reference path and the fused
 //   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
 // BM_ActorNetKernelsVsAten/<N_a>: ActorNet alone, its channels-last CPU kernels and the ATen
@@ -147,13 +147,13 @@ void run_interleaved(benchmark::State& state, const jp::data::SceneBatch& batch,
   }
 }
 
-// simpl-reference.md §9 Table 1, column 1/1 (median ms; 2-vCPU Xeon SkylakeX, torch 1.13).
+// simpl-spec.md §9 Table 1, column 1/1 (median ms; 2-vCPU Xeon SkylakeX, torch 1.13).
 const std::map<std::pair<int64_t, int64_t>, double> kReferenceGridMs = {
     {{16, 64}, 96},   {{16, 128}, 315}, {{16, 256}, 1557}, {{32, 64}, 128},  {{32, 128}, 424},
     {{32, 256}, 1667}, {{64, 64}, 226},  {{64, 128}, 601},  {{64, 256}, 2156},
 };
 
-// golden/timing.md column (c) forward (median ms, same machine type), by scenario id prefix.
+// docs/simpl-spec.md §9 Table 3 column (c) forward (median ms, same machine type), by scenario id prefix.
 const std::map<std::string, double> kReferenceSceneMs = {
     {"08a8b0c9", 69.01},  {"0a0a2bb7", 182.20}, {"0a0af725", 654.53}, {"0a1e6f0a", 189.03},
     {"194e339a", 96.25},  {"24520ce8", 206.01}, {"624a047f", 187.45}, {"7f0ffcc2", 308.47},

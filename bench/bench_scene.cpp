@@ -7,9 +7,9 @@
 //   BM_CacheGetTouch/<id>:  get + reading every byte of the scene once (page-cache cost paid).
 //   BM_CacheGetVerify/<id>: decode with the record checksum checked (the first read of a record
 //                           in a process; BM_CacheGet is every later read).
-// Target (issue): >= 100x faster than the reference medians of ../shared/golden/timing.md
+// Target (issue): >= 100x faster than the reference medians of docs/simpl-spec.md §9 Table 3
 // (process 178.89 ms, __getitem__ 1.15 ms). Counters: ref_ms and speedup vs the per-scenario
-// reference times below (copied from timing.md, same kind of 2-vCPU machine, 1 thread).
+// reference times below (from docs/simpl-spec.md §9 Table 3, same kind of 2-vCPU machine, 1 thread).
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -36,7 +36,7 @@ struct ReferenceMs {
   double getitem;  // dataset __getitem__
 };
 
-// ../shared/golden/timing.md, per scenario (first 8 hex digits of the id).
+// docs/simpl-spec.md §9 Table 3, per scenario (first 8 hex digits of the id).
 const std::map<std::string, ReferenceMs> kReference = {
     {"08a8b0c9", {158.79, 0.81}}, {"0a0a2bb7", {158.60, 1.04}}, {"0a0af725", {153.29, 2.12}},
     {"0a1e6f0a", {232.58, 1.14}}, {"194e339a", {199.00, 0.91}}, {"24520ce8", {460.07, 1.26}},

@@ -47,42 +47,11 @@ jp::data::SceneTargets random_targets(int64_t na) {
   return t;
 }
 
-void BM_TrainStep(benchmark::State& state) {
+// Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
+// and reports the time split forward (with the loss) / backward / Adam, ms per step.
+void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na,
+                     int64_t nl) {
   jp::models::set_num_threads(1);
-  const int64_t na = state.range(0), nl = state.range(1);
-  torch::manual_seed(0);
-  jp::models::SimplModel model;
-  model->train();
-  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
-  const auto batch = random_scene(na, nl);
-  const auto targets = random_targets(na);
-  for (auto _ : state) {
-    const auto out = model->forward(batch);
-    const auto terms = jp::losses::simpl_loss(out, targets);
-    adam.zero_grad();
-    terms.loss.backward();
-    adam.step();
-    benchmark::DoNotOptimize(terms.loss.item<float>());
-  }
-  state.counters["scenes_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
-}
-BENCHMARK(BM_TrainStep)
-    ->Args({16, 64})
-    ->Args({32, 128})
-    ->Args({64, 256})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-
-// BM_TrainStepPath/<path>/<N_a>/<N_l>: the same step with the SFT layers on path 0 (reference:
-// the reference's own [N, N, 3D] maths, in process) or 1 (factorized, the trainer's default), and
-// BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
-// the training issue (training step / reference step, training step / inference forward).
-void BM_TrainStepPath(benchmark::State& state) {
-  jp::models::set_num_threads(1);
-  const auto path = state.range(0) == 0 ? jp::models::FusionPath::kReference
-                                        : jp::models::FusionPath::kFactorized;
-  const int64_t na = state.range(1), nl = state.range(2);
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
   model->train();
@@ -110,6 +79,29 @@ void BM_TrainStepPath(benchmark::State& state) {
   state.counters["forward_ms"] = 1e3 * forward_s / n;
   state.counters["backward_ms"] = 1e3 * backward_s / n;
   state.counters["adam_ms"] = 1e3 * adam_s / n;
+  state.counters["scenes_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+
+// The default options (the fused path, which falls back to the factorised maths under autograd).
+void BM_TrainStep(benchmark::State& state) {
+  run_train_steps(state, jp::models::SimplOptions{}.fusion_path(), state.range(0), state.range(1));
+}
+BENCHMARK(BM_TrainStep)
+    ->Args({16, 64})
+    ->Args({32, 128})
+    ->Args({64, 256})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// BM_TrainStepPath/<path>/<N_a>/<N_l>: the same step with the SFT layers on path 0 (reference:
+// the reference's own [N, N, 3D] maths, in process) or 1 (factorized, the trainer's default), and
+// BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
+// the training issue (training step / reference step, training step / inference forward).
+void BM_TrainStepPath(benchmark::State& state) {
+  const auto path = state.range(0) == 0 ? jp::models::FusionPath::kReference
+                                        : jp::models::FusionPath::kFactorized;
+  run_train_steps(state, path, state.range(1), state.range(2));
   state.SetLabel(jp::models::to_string(path));
 }
 BENCHMARK(BM_TrainStepPath)

@@ -1,4 +1,4 @@
-// interp_arc / compute_midpoint_line (av2-format.md §3.3) on hand-made polylines whose answers
+// interp_arc / compute_midpoint_line (av2-spec.md §3.3) on hand-made polylines whose answers
 // follow from the definition; the real-map golden comparison is in static_map_test.cpp.
 #include <gtest/gtest.h>
 

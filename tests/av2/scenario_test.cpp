@@ -1,4 +1,4 @@
-// Scenario loading: golden facts (av2-format.md §1.5), every cell against the golden CSV
+// Scenario loading: golden facts (av2-spec.md §1.5), every cell against the golden CSV
 // dumps, validation errors, and the writer round trip.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// StaticMap parsing, validation, writing and centerlines (av2-format.md §3): on the shared real
+// StaticMap parsing, validation, writing and centerlines (av2-spec.md §3): on the shared real
 // maps against the golden av2-API centerlines and an independent JSON reader (nlohmann), on
 // corrupted copies of them, and on small hand-made maps for each validation rule.
 #include "jp/av2/static_map.h"
@@ -230,7 +230,7 @@ TEST(StaticMapShared, ReferenceMapFacts) {
                         "log_map_archive_0a1e6f0a-1817-4a98-b02e-db8c9327d151.json";
   auto map = StaticMap::load(path);
   ASSERT_TRUE(map.has_value()) << map.error();
-  // av2-format.md §3.1, §3.2, §3.4.
+  // av2-spec.md §3.1, §3.2, §3.4.
   ASSERT_EQ(map->drivable_areas().size(), 2u);
   EXPECT_EQ(map->drivable_areas()[0].id, 11055391);
   EXPECT_EQ(map->drivable_areas()[0].boundary_W.size(), 153u);

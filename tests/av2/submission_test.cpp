@@ -1,4 +1,4 @@
-// AV2 submission Parquet (av2-format.md §5): read back cell by cell with our reader and with the
+// AV2 submission Parquet (av2-spec.md §5): read back cell by cell with our reader and with the
 // independent npm reader hyparquet (skips cleanly without node or hyparquet).
 #include "jp/av2/submission.h"
 

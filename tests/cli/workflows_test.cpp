@@ -545,6 +545,12 @@ TEST(Docs, UserDocsCiteOnlyFilesOfTheRepository) {
     std::string text = jp::read_file_text(file).value();
     EXPECT_EQ(text.find("../shared"), std::string::npos)
         << file.string() << " cites the private folder";
+    // Nor the private folder's files by name: the repository has its own pages for them.
+    for (const char* private_file : {"simpl-reference.md", "av2-format.md", "design.md",
+                                     "timing.md"}) {
+      EXPECT_EQ(text.find(private_file), std::string::npos)
+          << file.string() << " cites " << private_file;
+    }
     // Links outside code: fenced blocks and inline code spans hold code, not links.
     text = std::regex_replace(text, std::regex("```[^`]*```"), "");
     text = std::regex_replace(text, std::regex("`[^`\n]*`"), "");
@@ -556,7 +562,7 @@ TEST(Docs, UserDocsCiteOnlyFilesOfTheRepository) {
           << file.string() << " links to " << target;
     }
   }
-  for (const char* doc : {"simpl-reference.md", "av2-format.md", "design.md"}) {
+  for (const char* doc : {"simpl-spec.md", "av2-spec.md", "architecture.md"}) {
     EXPECT_TRUE(fs::exists(root / "docs" / doc)) << doc;
   }
 }

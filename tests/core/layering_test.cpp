@@ -1,6 +1,6 @@
 // The stages' one-way order, enforced: a file under src/jp/<stage>/ includes headers of its own
 // stage and of stages below it only, and the torch-free stages include no LibTorch header. The
-// order is the pipeline's (docs/design.md §1):
+// order is the pipeline's (docs/architecture.md §1):
 //   core < io < av2 < synth, scene < eval < joint, render < data < models < losses < train
 //   < predict < experiment < cli
 // Stages of the same rank (synth and scene, joint and render) do not include each other.

@@ -367,7 +367,16 @@ TEST(SceneCache, ChecksumCatchesEveryFlippedBit) {
       ++checked;
     }
   }
-  EXPECT_GT(checked, 2000);
+  // Every bit of the 64-byte header too (its reserved bytes and the checksum itself included).
+  for (size_t at = 0; at < 64; ++at) {
+    for (int bit = 0; bit < 8; ++bit) {
+      std::vector<uint8_t> flipped = bytes;
+      flipped[at] ^= static_cast<uint8_t>(1u << bit);
+      EXPECT_FALSE(verify_cache_record(flipped.data(), flipped.size())) << at << ":" << bit;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 2500);
   auto intact = decode(bytes);
   ASSERT_TRUE(intact) << intact.error();
 }

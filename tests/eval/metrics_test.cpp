@@ -1,4 +1,4 @@
-// Metric definitions on hand-made cases whose values follow from av2-format.md §4 by hand.
+// Metric definitions on hand-made cases whose values follow from av2-spec.md §4 by hand.
 #include "jp/eval/metrics.h"
 
 #include <gtest/gtest.h>

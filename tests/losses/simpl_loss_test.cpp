@@ -1,6 +1,6 @@
 // SIMPL's loss and training-time evaluator against the reference values stored with the golden
 // scenes (the reference LossFunc / evaluator on the golden model's eval-mode outputs), plus the
-// rules of simpl-reference.md §4 on hand-made cases.
+// rules of simpl-spec.md §4 on hand-made cases.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

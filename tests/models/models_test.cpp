@@ -42,7 +42,7 @@ TEST(SimplModelTest, ParameterCountNamesAndNoBuffers) {
   EXPECT_EQ(params.size(), 240u);
   int64_t total = 0;
   for (const auto& p : params) total += p.value().numel();
-  EXPECT_EQ(total, 2646481);  // simpl-reference.md §3
+  EXPECT_EQ(total, 2646481);  // simpl-spec.md §3
   EXPECT_TRUE(model->named_buffers().is_empty());
   EXPECT_EQ(params.keys().front(), "actor_net.groups.0.0.conv1.weight");
   EXPECT_EQ(params.keys()[140], "fusion_net.fuse_scene.fusion.0.multihead_attn.in_proj_weight");

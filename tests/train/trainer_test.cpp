@@ -235,7 +235,7 @@ TEST(LrSchedule, PaperStepAndReferencePolyline) {
   OptimConfig poly;
   poly.schedule = "polyline";
   const LrSchedule reference(poly);
-  // simpl-reference.md §5: epochs 0..4, 36..39, 40+.
+  // simpl-spec.md §5: epochs 0..4, 36..39, 40+.
   const double expected[] = {1.0e-4, 2.8e-4, 4.6e-4, 6.4e-4, 8.2e-4};
   for (int e = 0; e < 5; ++e) EXPECT_NEAR(reference.lr(e), expected[e], 1e-12) << e;
   for (int e = 5; e <= 35; ++e) EXPECT_NEAR(reference.lr(e), 1e-3, 1e-12) << e;

@@ -131,15 +131,21 @@ const std::string kReferenceSettings =
     " --set optim.lr=1e-3 --set optim.lr_decayed=1e-3 --set optim.decay_epoch=1000"
     " --set optim.weight_decay=0 --set run.threads=1 --no-val";
 
+// `train --init <golden ckpt>` of the paper's SIMPL with the reference settings on `tree`.
+jp::testing::RunResult train_from_golden(const fs::path& tree, const fs::path& run,
+                                         const std::string& extra) {
+  return jp::testing::run_binary(
+      JP_BINARY, "--log-level warn train --config " +
+                     (jp::testing::source_dir() / "configs" / "simpl.yaml").string() + " --init " +
+                     golden_ckpt().string() + " --data " + tree.string() + " --out " +
+                     run.string() + kReferenceSettings + extra);
+}
+
 TEST(TrainingGolden, OneWarmStartedStepLeavesExpAvgOfATenthOfTheReferenceGradient) {
   JP_REQUIRE_SHARED();
   const fs::path tree = tree_of({"194e339a"}, "one-step");
   const fs::path run = tree.parent_path() / "run";
-  const auto r = jp::testing::run_binary(
-      JP_BINARY, "--log-level warn train --config " +
-                     (jp::testing::source_dir() / "configs" / "simpl.yaml").string() + " --init " +
-                     golden_ckpt().string() + " --data " + tree.string() + " --out " + run.string() +
-                     kReferenceSettings + " --set run.epochs=1 --set run.batch_size=1");
+  const auto r = train_from_golden(tree, run, " --set run.epochs=1 --set run.batch_size=1");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto checkpoint = load_checkpoint(run / "last.ckpt");
   ASSERT_TRUE(checkpoint) << checkpoint.error();
@@ -172,11 +178,7 @@ TEST(TrainingGolden, ThirtyFullBatchStepsFollowTheReferenceLossCurve) {
   const fs::path tree = tree_of({"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}, "curve");
   const fs::path run = tree.parent_path() / "run";
   // One batch of the four scenes per epoch: batch 4, no shuffling effect on a full batch.
-  const auto r = jp::testing::run_binary(
-      JP_BINARY, "--log-level warn train --config " +
-                     (jp::testing::source_dir() / "configs" / "simpl.yaml").string() + " --init " +
-                     golden_ckpt().string() + " --data " + tree.string() + " --out " + run.string() +
-                     kReferenceSettings + " --set run.epochs=30 --set run.batch_size=4");
+  const auto r = train_from_golden(tree, run, " --set run.epochs=30 --set run.batch_size=4");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream metrics(run / "metrics.jsonl");
   std::vector<double> ours;

@@ -1,5 +1,5 @@
 // The av2 API's centerline routines (av2/geometry/interpolate.py: interp_arc,
-// compute_midpoint_line, compute_mid_pivot_arc, compute_lane_width; av2-format.md §3.3),
+// compute_midpoint_line, compute_mid_pivot_arc, compute_lane_width; av2-spec.md §3.3),
 // reproduced operation by operation so that results agree with numpy to the last bits where the
 // inputs are regular, plus defined results where numpy would produce NaN.
 #include <algorithm>

@@ -42,7 +42,7 @@ using io::Column;
 using io::ParquetFile;
 using io::PhysicalType;
 
-// The scenario columns the loader needs (av2-format.md §1.2), by name and physical type.
+// The scenario columns the loader needs (av2-spec.md §1.2), by name and physical type.
 struct ColumnSpec {
   std::string_view name;
   PhysicalType type;

@@ -1,4 +1,4 @@
-// One AV2 motion-forecasting scenario (`scenario_<id>.parquet`, av2-format.md §1).
+// One AV2 motion-forecasting scenario (`scenario_<id>.parquet`, av2-spec.md §1).
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// Parsing of `log_map_archive_<id>.json` (av2-format.md §3) with simdjson's DOM API, error codes
+// Parsing of `log_map_archive_<id>.json` (av2-spec.md §3) with simdjson's DOM API, error codes
 // only. Acceptance follows the av2 API's loader (ArgoverseStaticMap.from_json): the keys it reads
 // are required, others are ignored, and where a JSON object repeats a key the last value wins
 // (Python's json module). Every error is one line: "<name>: <json path>: <cause>".
@@ -120,7 +120,7 @@ Result parse_points(dom::element value, std::vector<Point3>* out, bool allow_emp
   return std::nullopt;
 }
 
-// A crossing edge: exactly 2 points (av2-format.md §3.5; the API's polygon indexes both).
+// A crossing edge: exactly 2 points (av2-spec.md §3.5; the API's polygon indexes both).
 Result parse_edge(dom::element value, std::array<Point3, 2>* out) {
   dom::array array;
   if (value.get_array().get(array) != simdjson::SUCCESS)
@@ -209,7 +209,7 @@ Result check_required(const std::array<std::string_view, N>& names, uint32_t req
   return std::nullopt;
 }
 
-// Lane segment fields (av2-format.md §3.2), as LaneSegment.from_dict reads them. `centerline`
+// Lane segment fields (av2-spec.md §3.2), as LaneSegment.from_dict reads them. `centerline`
 // is not read by the API, so it is optional here.
 enum LaneField : uint32_t {
   kLaneId,
@@ -554,7 +554,7 @@ std::vector<Point3> StaticMap::drivable_area_polygon(size_t index) const {
   JP_CHECK(index < drivable_areas_.size(), "drivable area index ", index, " out of range (",
            drivable_areas_.size(), " areas)");
   const DrivableArea& area = drivable_areas_[index];
-  // DrivableArea.from_dict appends the first vertex (av2-format.md §3.4).
+  // DrivableArea.from_dict appends the first vertex (av2-spec.md §3.4).
   std::vector<Point3> polygon;
   polygon.reserve(area.boundary_W.size() + 1);
   polygon.insert(polygon.end(), area.boundary_W.begin(), area.boundary_W.end());
@@ -566,7 +566,7 @@ std::vector<Point3> StaticMap::crossing_polygon(size_t index) const {
   JP_CHECK(index < crossings_.size(), "crossing index ", index, " out of range (",
            crossings_.size(), " crossings)");
   const PedestrianCrossing& crossing = crossings_[index];
-  // PedestrianCrossing.polygon (av2-format.md §3.5).
+  // PedestrianCrossing.polygon (av2-spec.md §3.5).
   return {crossing.edge1_W[0], crossing.edge1_W[1], crossing.edge2_W[1], crossing.edge2_W[0],
           crossing.edge1_W[0]};
 }

@@ -1,4 +1,4 @@
-// The AV2 static map of one scenario (`log_map_archive_<id>.json`, av2-format.md §3).
+// The AV2 static map of one scenario (`log_map_archive_<id>.json`, av2-spec.md §3).
 #pragma once
 
 #include <array>
@@ -15,7 +15,7 @@
 
 namespace jp::av2 {
 
-// NUM_CENTERLINE_INTERP_PTS of the av2 API (av2-format.md §3.3).
+// NUM_CENTERLINE_INTERP_PTS of the av2 API (av2-spec.md §3.3).
 inline constexpr int kNumCenterlinePoints = 10;
 // StaticMap::load refuses larger files (real maps are 40-190 KB).
 inline constexpr uint64_t kMaxMapFileBytes = uint64_t{256} << 20;
@@ -57,7 +57,7 @@ struct PedestrianCrossing {
   friend bool operator==(const PedestrianCrossing&, const PedestrianCrossing&) = default;
 };
 
-// Centerline as the av2 API computes it (get_lane_segment_centerline, av2-format.md §3.3).
+// Centerline as the av2 API computes it (get_lane_segment_centerline, av2-spec.md §3.3).
 struct Centerline {
   std::vector<Point3> points_W;  // 10 points (cul-de-sac: as many as the longer boundary, z = 0)
   double width_m = 0.0;          // mean distance between paired boundary points

@@ -1,4 +1,4 @@
-// Writes a StaticMap in the AV2 `log_map_archive_<id>.json` layout (av2-format.md §3), for the
+// Writes a StaticMap in the AV2 `log_map_archive_<id>.json` layout (av2-spec.md §3), for the
 // synthetic-data generator and round-trip tests.
 #pragma once
 

@@ -1,4 +1,4 @@
-// AV2 motion-forecasting challenge submission files (av2-format.md §5): one Parquet file per
+// AV2 motion-forecasting challenge submission files (av2-spec.md §5): one Parquet file per
 // split with columns scenario_id (string), track_id (string), probability (double),
 // predicted_trajectory_x / predicted_trajectory_y (LIST<double> of 60), one row per
 // (scenario, track, world), worlds in the given order, world k's row of every track carrying
@@ -34,7 +34,7 @@ struct SubmissionStats {
   int64_t num_scenarios = 0;
   int64_t num_rows = 0;
   // Scenarios with two equal world probabilities: av2's loader sorts rows by probability with an
-  // unstable sort, so such worlds may be misaligned across tracks (av2-format.md §5).
+  // unstable sort, so such worlds may be misaligned across tracks (av2-spec.md §5).
   int64_t num_scenarios_with_tied_probabilities = 0;
 };
 

@@ -1,4 +1,4 @@
-// Argoverse 2 enums and constants (av2-format.md §1.3, §1.4, §3.2).
+// Argoverse 2 enums and constants (av2-spec.md §1.3, §1.4, §3.2).
 #pragma once
 
 #include <array>

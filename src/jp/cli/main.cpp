@@ -1,5 +1,5 @@
 // The `jointpred` binary: one subcommand per file under commands/. Errors are caught here
-// once and become one line on stderr and a non-zero exit (design.md §2.8).
+// once and become one line on stderr and a non-zero exit (architecture.md §2.8).
 #include <cstdio>
 #include <exception>
 #include <vector>

@@ -1,4 +1,4 @@
-// JP_CHECK: broken contracts throw (design.md §2.8), like TORCH_CHECK.
+// JP_CHECK: broken contracts throw (architecture.md §2.8), like TORCH_CHECK.
 #pragma once
 
 #include <sstream>

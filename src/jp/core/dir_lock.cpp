@@ -115,6 +115,8 @@ Expected<DirLock> DirLock::acquire(const fs::path& dir, std::string_view what) {
   state->key = key;
   state->fd = fd;
   registry()[key] = state;
+  // The folder's writer now: what a killed writer of it left behind goes.
+  remove_stale_temp_files(dir);
   DirLock lock;
   lock.state_ = std::move(state);
   return lock;

@@ -8,9 +8,9 @@
 // folder that is already held shares the lock (a trainer inside `experiment` or `demo` may lock
 // a run folder its caller locked already).
 //
-// Once the lock is held, remove_stale_temp_files(dir) removes the "<name>.tmp.<pid>" files that
-// write_file_atomic left behind in a process that no longer runs (a kill between write and
-// rename); a temp file of a live process is left alone.
+// Taking the lock (not sharing it) also runs remove_stale_temp_files(dir): the "<name>.tmp.<pid>"
+// files that write_file_atomic left behind in a process that no longer runs (a kill between write
+// and rename) go; a temp file of a live process is left alone.
 #pragma once
 
 #include <filesystem>

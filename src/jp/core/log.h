@@ -1,4 +1,4 @@
-// Logging facade (design.md §2.10): library code logs through this, never through std::cout.
+// Logging facade (architecture.md §2.10): library code logs through this, never through std::cout.
 // spdlog does the work; the CLI chooses the level once at start-up.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Progress reporting for long work (design.md §2.10): a redrawn bar with rate and ETA on a
+// Progress reporting for long work (architecture.md §2.10): a redrawn bar with rate and ETA on a
 // terminal, plain periodic log lines otherwise.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Status and Expected<T>: the error tier for data-driven failures (design.md §2.8).
+// Status and Expected<T>: the error tier for data-driven failures (architecture.md §2.8).
 // A failure carries one human-readable line that names the file (or object) and the cause.
 #pragma once
 

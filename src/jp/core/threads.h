@@ -1,4 +1,4 @@
-// BLAS thread control and detection for processes that link LibTorch (design.md §4). Torch-free:
+// BLAS thread control and detection for processes that link LibTorch (architecture.md §4). Torch-free:
 // everything goes through the dynamic linker, so jp::core has no link-time BLAS dependency.
 #pragma once
 

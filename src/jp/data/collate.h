@@ -1,6 +1,6 @@
-// Batching of SIMPL scenes like the reference's collate_fn (simpl-reference.md §1.10): actors and
+// Batching of SIMPL scenes like the reference's collate_fn (simpl-spec.md §1.10): actors and
 // lane tokens of all scenes concatenated in scene order, RPE kept per scene. Each output tensor is
-// allocated once and filled with one memcpy per scene (design.md §2.9).
+// allocated once and filled with one memcpy per scene (architecture.md §2.9).
 #pragma once
 
 #include <span>

@@ -1,4 +1,4 @@
-// The reference's only training augmentation (simpl-reference.md §1.9): a vertical flip
+// The reference's only training augmentation (simpl-spec.md §1.9): a vertical flip
 // y -> -y in the scene frame, applied per sample with probability 0.3.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The model input for a batch of SIMPL scenes (simpl-reference.md §1.10), as the reference
+// The model input for a batch of SIMPL scenes (simpl-spec.md §1.10), as the reference
 // collate_fn builds it: actors and lane tokens of all scenes concatenated, plus per-scene RPE.
 #pragma once
 

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <cstddef>
 #include <bit>
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -56,12 +56,14 @@ struct RecordHeader {
 static_assert(sizeof(RecordHeader) == 64);
 static_assert(offsetof(RecordHeader, checksum) == 48);
 
-// The checksum of a record: XXH3-64 of everything but the checksum field itself (the header's
-// first 48 bytes seed the hash of the bytes after the header; the header's last 8 bytes are
-// reserved zeros and covered through the record size check).
+// The checksum of a record: XXH3-64 of every byte but the checksum field itself (the header
+// with that field zeroed seeds the hash of the bytes after the header).
 uint64_t record_checksum(const uint8_t* record, size_t size) {
-  const uint64_t head = XXH3_64bits(record, offsetof(RecordHeader, checksum));
-  return XXH3_64bits_withSeed(record + sizeof(RecordHeader), size - sizeof(RecordHeader), head);
+  uint8_t header[sizeof(RecordHeader)];
+  std::memcpy(header, record, sizeof(header));
+  std::memset(header + offsetof(RecordHeader, checksum), 0, sizeof(uint64_t));
+  const uint64_t head = XXH3_64bits(header, sizeof(header));
+  return XXH3_64bits_withSeed(record + sizeof(header), size - sizeof(header), head);
 }
 
 size_t align_up(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
@@ -467,7 +469,6 @@ Expected<std::unique_ptr<CacheWriter>> CacheWriter::create(const std::filesystem
   JP_CHECK(total >= 0 && scenes_per_shard > 0, "CacheWriter: bad total or shard size");
   // One writer per cache: a second one is refused before anything is written.
   JP_ASSIGN_OR_RETURN(DirLock lock, DirLock::acquire(dir, "scene cache"));
-  remove_stale_temp_files(dir);
   std::error_code ec;
   std::filesystem::remove(dir / kCacheManifestName, ec);
   if (ec)

@@ -1,4 +1,4 @@
-// The loss and evaluation side of a collated batch (simpl-reference.md §1.7, §4, §6): future
+// The loss and evaluation side of a collated batch (simpl-spec.md §1.7, §4, §6): future
 // ground truth and masks, concatenated over the batch like SceneBatch::actors, plus the frames
 // needed to take predictions back to the city frame.
 #pragma once

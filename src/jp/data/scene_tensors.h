@@ -1,5 +1,5 @@
 // One SIMPL scene as tensors: what the reference's AV2Dataset.__getitem__ and collate_fn give
-// per sample (simpl-reference.md §1.7, §1.10), restricted to what the model, the loss and the
+// per sample (simpl-spec.md §1.7, §1.10), restricted to what the model, the loss and the
 // evaluation consume. The obs-side trajectory arrays live inside `actors` (ACTORS).
 #pragma once
 

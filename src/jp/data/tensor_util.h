@@ -1,4 +1,4 @@
-// Bulk host-buffer <-> tensor helpers for data/ (design.md §2.9): allocate once, memcpy once.
+// Bulk host-buffer <-> tensor helpers for data/ (architecture.md §2.9): allocate once, memcpy once.
 #pragma once
 
 #include <torch/types.h>

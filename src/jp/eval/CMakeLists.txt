@@ -1,4 +1,4 @@
-# Metrics and forecast files; no torch (design.md §1: eval builds and tests without it).
+# Metrics and forecast files; no torch (architecture.md §1: eval builds and tests without it).
 jp_add_library(eval
   SOURCES forecast.cpp metrics.cpp forecast_json.cpp timing_fit.cpp
   PUBLIC_DEPS jp::core jp::av2

@@ -1,5 +1,5 @@
 // Forecast: the joint (multi-world) prediction for one scenario, in the city frame, as the
-// evaluation and the submission writers see it (av2-format.md §4.3, §5). A single-agent
+// evaluation and the submission writers see it (av2-spec.md §4.3, §5). A single-agent
 // forecast is the same structure read through its first (focal) actor.
 #pragma once
 
@@ -18,7 +18,7 @@ namespace jp::eval {
 inline constexpr int kNumFutureSteps = av2::kNumFutureSteps;  // 60 steps, timesteps 50..109
 
 // Ground-truth futures of the scored actors. AV2's metric code assumes dense futures
-// (av2-format.md §1.3); `valid` lets incomplete ones be evaluated and counted (docs/evaluation.md).
+// (av2-spec.md §1.3); `valid` lets incomplete ones be evaluated and counted (docs/evaluation.md).
 struct GroundTruth {
   std::vector<double> positions_W;  // [A, T, 2] f64, city frame, m (0 where invalid)
   std::vector<uint8_t> valid;       // [A, T] u8, 1 = observed at that future step
@@ -55,7 +55,7 @@ struct ForecastChecks {
 };
 
 // Checks shapes, finiteness, probabilities (each in [0, 1], sum 1 within numpy.isclose's
-// tolerance |1 - sum| <= 1e-8 + 1e-5 * |sum|, as av2's submission check, av2-format.md §5),
+// tolerance |1 - sum| <= 1e-8 + 1e-5 * |sum|, as av2's submission check, av2-spec.md §5),
 // non-empty and unique track ids. The message names the scenario and the cause.
 Status validate(const Forecast& forecast, const ForecastChecks& checks = {});
 

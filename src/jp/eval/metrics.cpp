@@ -170,7 +170,7 @@ Expected<ScenarioMetrics> evaluate_scenario(const Forecast& forecast,
                         std::span<double>(fde).subspan(actor_idx * num_worlds, num_worlds));
   }
 
-  // Single-agent: the focal actor (index 0) over its K modes (av2-format.md §4.2).
+  // Single-agent: the focal actor (index 0) over its K modes (av2-spec.md §4.2).
   if (evaluated[0]) {
     SingleAgentMetrics single;
     single.ade.assign(ade.begin(), ade.begin() + num_worlds);
@@ -186,7 +186,7 @@ Expected<ScenarioMetrics> evaluate_scenario(const Forecast& forecast,
     out.single = std::move(single);
   }
 
-  // Multi-world (av2-format.md §4.3): means over the evaluated actors, per world.
+  // Multi-world (av2-spec.md §4.3): means over the evaluated actors, per world.
   const int num_evaluated = static_cast<int>(std::count(evaluated.begin(), evaluated.end(), 1));
   if (num_evaluated == 0) return out;
   MultiWorldMetrics multi;

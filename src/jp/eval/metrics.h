@@ -1,4 +1,4 @@
-// AV2 motion-forecasting metrics (av2-format.md §4; definitions and choices in docs/evaluation.md).
+// AV2 motion-forecasting metrics (av2-spec.md §4; definitions and choices in docs/evaluation.md).
 //
 // Single-agent (focal actor, K modes): minADE, minFDE, MR, brier-minFDE, with the best mode by FDE.
 // Multi-world (all scored actors, K worlds): minSADE, minSFDE, actorMR, actorCR, brier-minSFDE,

@@ -359,7 +359,6 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   }
   // One experiment per results folder; its runs are locked again by their trainers.
   JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(options.out, "experiment folder"));
-  remove_stale_temp_files(options.out);
   std::error_code ec;
   for (const char* split : {"train", "val"}) {
     if (!fs::is_directory(options.data / split, ec)) {

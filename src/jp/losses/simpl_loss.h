@@ -1,4 +1,4 @@
-// SIMPL's marginal winner-takes-all loss (simpl-reference.md §4, `simpl/av2_loss_fn.py`):
+// SIMPL's marginal winner-takes-all loss (simpl-spec.md §4, `simpl/av2_loss_fn.py`):
 // max-margin classification on the mode probabilities, SmoothL1 regression of the best mode and
 // a heading (yaw) loss on its velocities; the best mode is chosen per actor at its last valid
 // future step.

@@ -13,7 +13,7 @@ struct ModelOutput {
   torch::Tensor probs;           // [sum N_a, K] f32, softmax over modes (sums to 1 per actor)
   torch::Tensor trajectories;    // [sum N_a, K, T, 2] f32, actor frame, m; step k at t0 + 0.1 s·k
   torch::Tensor velocities;      // [sum N_a, K, T, 2] f32, actor frame, dP/ds / (T·dt): m/s·59/60
-                                 //   (simpl-reference §8B.3); undefined if the decoder has none
+                                 //   (simpl-spec §8B.3); undefined if the decoder has none
   torch::Tensor control_points;  // [sum N_a, K, P, 2] f32, actor frame, m, P = Bezier order + 1;
                                  //   undefined for decoders without a Bezier head
   // Scene-level (joint) scores: every actor's mode k forms world k. All decoders fill these

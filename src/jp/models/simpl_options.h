@@ -1,4 +1,4 @@
-// Typed configuration of the SIMPL model (simpl-reference.md §2, AV2 config `get_net_cfg`).
+// Typed configuration of the SIMPL model (simpl-spec.md §2, AV2 config `get_net_cfg`).
 #pragma once
 
 #include <torch/arg.h>
@@ -10,12 +10,12 @@
 
 namespace jp::models {
 
-// How the SFT layers (simpl-reference.md §2.5) evaluate the pair memory and the attention.
+// How the SFT layers (simpl-spec.md §2.5) evaluate the pair memory and the attention.
 enum class FusionPath {
   // Literal reference: [edge ; x_j ; x_i] concatenation (N x N x 3D), nn.MultiheadAttention maths
   // with per-pair K/V projections. The oracle for the other paths; autograd works.
   kReference,
-  // Exact factorisation (design.md §4): memory = W_e E + W_s x_j + W_t x_i without the concat,
+  // Exact factorisation (architecture.md §4): memory = W_e E + W_s x_j + W_t x_i without the concat,
   // W_k folded into the query, W_v applied after the weighted sum. Full-tensor ATen ops; autograd
   // works; dropout semantics identical to the reference in train mode.
   kFactorized,

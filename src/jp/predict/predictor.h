@@ -1,6 +1,6 @@
 // Inference: a trained model (our checkpoint, a SIMPL reference checkpoint or a plain state-dict
 // .pt) applied to AV2 scenarios, giving each scenario's marginal forecasts of the scored actors
-// in the city frame (simpl-reference.md §6 back-transform, in float64) with the ground truth
+// in the city frame (simpl-spec.md §6 back-transform, in float64) with the ground truth
 // from the scenario file itself (float64, exact), ready for joint::assemble_worlds, the metrics
 // and the submission writers.
 #pragma once

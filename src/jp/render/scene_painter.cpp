@@ -87,7 +87,7 @@ std::vector<ImagePoint> offset_polyline(std::span<const ImagePoint> pts, double 
   return out;
 }
 
-// Lane boundary styles (av2-format.md §3.2) -----------------------------------------------------
+// Lane boundary styles (av2-spec.md §3.2) -----------------------------------------------------
 
 enum class Stroke { kSolid, kDashed };
 

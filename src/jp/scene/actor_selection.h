@@ -1,4 +1,4 @@
-// SIMPL track selection and ordering (simpl-reference.md §1.2): buckets focal, AV, scored,
+// SIMPL track selection and ordering (simpl-spec.md §1.2): buckets focal, AV, scored,
 // unscored, fragments in file order, and the three drop rules.
 #pragma once
 

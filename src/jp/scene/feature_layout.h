@@ -1,11 +1,11 @@
-// The SIMPL feature layouts in one place (design.md §2.6, simpl-reference.md §1.10, §1.8):
+// The SIMPL feature layouts in one place (architecture.md §2.6, simpl-spec.md §1.10, §1.8):
 // the per-step actor channels, the per-node lane channels, the RPE channels and the one-hot
 // vocabularies, by name and offset. Model input widths derive from these constants.
 #pragma once
 
 namespace jp::scene {
 
-// ---- Time axis (simpl-reference.md §1.1) ----
+// ---- Time axis (simpl-spec.md §1.1) ----
 inline constexpr int kDefaultObsSteps = 50;   // history steps 0..49, 49 = "now"
 inline constexpr int kDefaultPredSteps = 60;  // future steps 50..109
 // The collate drops history steps 0 and 1 (quirk 8A.1, `actors[..., 2:]`): the model sees 48.

@@ -1,4 +1,4 @@
-// SIMPL lane tokens from the AV2 lane segments (simpl-reference.md §1.6): every centerline is cut
+// SIMPL lane tokens from the AV2 lane segments (simpl-spec.md §1.6): every centerline is cut
 // into max(floor(len / 15 m), 1) pieces of lane_nodes + 1 samples, each piece becomes one token
 // with its own frame. Lane geometry is computed in float64 and cast to float32 at the end (§8A.8).
 #pragma once

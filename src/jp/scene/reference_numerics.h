@@ -1,5 +1,5 @@
 // Floating-point primitives that reproduce, bit for bit, the arithmetic the SIMPL reference
-// preprocessing runs through (numpy 1.24 + OpenBLAS 0.3.21 + torch 1.13, simpl-reference.md §8A.8).
+// preprocessing runs through (numpy 1.24 + OpenBLAS 0.3.21 + torch 1.13, simpl-spec.md §8A.8).
 //
 // Why this exists: the golden tests compare float32 arrays at 1e-5, and scene-frame positions
 // reach a few hundred metres where one float32 ulp is 1.5e-5-3e-5, so "close" is not enough; the

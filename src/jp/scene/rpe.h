@@ -1,4 +1,4 @@
-// SIMPL relative positional encoding between all token pairs (simpl-reference.md §1.8, quirk
+// SIMPL relative positional encoding between all token pairs (simpl-spec.md §1.8, quirk
 // 8A.5), computed in float32 the way the reference's torch code rounds it.
 #pragma once
 

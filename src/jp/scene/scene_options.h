@@ -1,4 +1,4 @@
-// Options of the SIMPL scene preprocessing (simpl-reference.md §1). The defaults reproduce the
+// Options of the SIMPL scene preprocessing (simpl-spec.md §1). The defaults reproduce the
 // public reference code exactly, quirks included (§8); each quirk fix is an opt-in flag here.
 #pragma once
 

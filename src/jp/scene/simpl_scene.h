@@ -1,4 +1,4 @@
-// One SIMPL AV2 scene, exactly as the reference builds it (simpl-reference.md §1): the actor
+// One SIMPL AV2 scene, exactly as the reference builds it (simpl-spec.md §1): the actor
 // selection and order, the per-actor arrays at every stage, the lane tokens, the model inputs
 // (actor and lane feature blocks), the RPE, the training masks and the future targets.
 //

@@ -164,7 +164,6 @@ Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
   const auto t0 = std::chrono::steady_clock::now();
   // One writer per data set folder (a caller that locked it already shares the lock).
   JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(config.out_dir, "synthetic data set"));
-  remove_stale_temp_files(config.out_dir);
   const ScenarioGenerator generator(config.generator);
   const auto counts = split_counts(config.num_scenarios, config.splits);
   std::error_code ec;

@@ -23,7 +23,7 @@ namespace jp::train {
 using StateDict = std::vector<std::pair<std::string, torch::Tensor>>;
 
 // torch.optim.Adam.state_dict(), typed. Parameter indices count over the groups in order
-// (for SIMPL: the 240 parameters in registration order, simpl-reference.md §3).
+// (for SIMPL: the 240 parameters in registration order, simpl-spec.md §3).
 struct AdamParamGroup {
   double lr = 1e-3;
   double beta1 = 0.9;

@@ -3,7 +3,7 @@
 //
 // Why not torch::pickle_load / torch::jit::Unpickler: on a checkpoint written by the reference's
 // save_ckpt it fails on the OrderedDict state dict ("Expected GenericDict but got None") and on
-// the optimizer state ("Unknown opcode"), simpl-reference.md §7; its Python-object support is
+// the optimizer state ("Unknown opcode"), simpl-spec.md §7; its Python-object support is
 // TorchScript's, not torch.save's. This reader knows exactly the opcodes and globals below, checks
 // every length against the buffer, and names the offending opcode/global and byte offset.
 //

@@ -1,4 +1,4 @@
-// Typed configuration from YAML files and `--set key=value` overrides (design.md §2.7).
+// Typed configuration from YAML files and `--set key=value` overrides (architecture.md §2.7).
 // A config struct registers each field once, by dotted key, with a one-line description; the
 // registry then loads nested YAML (`model: {d_embed: 128}` and `model.d_embed: 128` both work),
 // applies overrides, rejects unknown keys and unparsable values naming the key, and dumps the

@@ -1,6 +1,6 @@
 // Epoch-indexed learning-rate schedules, stepped once per epoch before its training loop:
 //   step      the paper's: `lr` for epochs < decay_epoch, then `lr_decayed` (1e-3 -> 1e-4 at 40)
-//   polyline  the SIMPL reference's PolylineLR (simpl-reference.md §5): piecewise linear in the
+//   polyline  the SIMPL reference's PolylineLR (simpl-spec.md §5): piecewise linear in the
 //             epoch between milestones, the last value after the last milestone.
 #pragma once
 

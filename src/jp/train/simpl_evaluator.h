@@ -1,4 +1,4 @@
-// SIMPL's own training-time evaluator (simpl-reference.md §4, `utils/evaluator.py` with the
+// SIMPL's own training-time evaluator (simpl-spec.md §4, `utils/evaluator.py` with the
 // Argoverse-1 displacement functions): focal agent only, K = 1 and K = 6, miss threshold 2 m.
 // The trainer selects its best checkpoint on brier_fde_k like the reference. The AV2 challenge
 // metrics (multi-world and single-agent) live in jp::eval.

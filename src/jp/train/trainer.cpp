@@ -242,14 +242,10 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
                                                          std::filesystem::path run_dir, bool resume,
                                                          std::shared_ptr<Communicator> comm) {
   JP_RETURN_IF_ERROR(config.validate());
-  if (!resume && !config.init.checkpoint.empty()) {
-    // The warm-start file's digest goes into config.yaml and every checkpoint.
-    JP_ASSIGN_OR_RETURN(const std::string digest, sha256_file_hex(config.init.checkpoint));
-    if (!config.init.sha256.empty() && config.init.sha256 != digest) {
-      return Error(config.init.checkpoint + ": changed since the run was configured (sha256 " +
-                   digest + ", expected " + config.init.sha256 + ")");
-    }
-    config.init.sha256 = digest;
+  if (!resume && !config.init.checkpoint.empty() && config.init.sha256.empty()) {
+    // The warm-start file's digest goes into config.yaml and every checkpoint (the CLI has
+    // computed it already; a library caller may leave it to the trainer).
+    JP_ASSIGN_OR_RETURN(config.init.sha256, sha256_file_hex(config.init.checkpoint));
   }
   std::unique_ptr<Trainer> trainer(new Trainer());
   trainer->config_ = config;
@@ -309,7 +305,6 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
     }
     // One writer per run folder (shared with a caller of this process that locked it already).
     JP_ASSIGN_OR_RETURN(s.run_lock, DirLock::acquire(run_dir, "run folder"));
-    remove_stale_temp_files(run_dir);
   }
 
   torch::manual_seed(config.run.seed);  // initialisation

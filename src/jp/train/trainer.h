@@ -1,4 +1,4 @@
-// The training loop (simpl-reference.md §5, paper Section V) for every paper model (the
+// The training loop (simpl-spec.md §5, paper Section V) for every paper model (the
 // configuration picks the architecture and the loss): Adam, an epoch-stepped LR schedule,
 // shuffled batches from the scene cache with the reference flip augmentation, validation with
 // SIMPL's evaluator, metrics per epoch (metrics.csv, metrics.jsonl), atomic checkpoints every

@@ -305,7 +305,6 @@ int run_demo(const DemoOptions& options) {
   // One demo per working folder: a second one is refused before it writes anything.
   auto lock = DirLock::acquire(context.work_dir, "demo folder");
   if (!lock) throw CommandError("demo: " + lock.error());
-  remove_stale_temp_files(context.work_dir);
   std::printf("jointpred demo in %s\n", context.work_dir.string().c_str());
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<DemoStage> stages = demo_stages();

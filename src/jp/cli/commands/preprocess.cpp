@@ -10,7 +10,7 @@
 // out_param (the golden stage-4 keys; out_vel / out_param where the decoder has them).
 // --threads N is the worker count (default: every core) and, when given, torch's intra-op and
 // OpenBLAS's thread count too (else 1, models/threads.h); the model forward is serialised across
-// workers so the two pools never multiply (design.md §4).
+// workers so the two pools never multiply (architecture.md §4).
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
@@ -219,7 +219,6 @@ int run_preprocess(const PreprocessOptions& options) {
   if (ec) throw CommandError(options.export_pt + ": cannot create (" + ec.message() + ")");
   auto lock = DirLock::acquire(options.export_pt, "export folder");
   if (!lock) throw CommandError(lock.error());
-  remove_stale_temp_files(options.export_pt);
   auto summary = data::preprocess_scenes(
       *index, build,
       [&](int64_t, const av2::ScenarioFiles&, const scene::SimplScene& scene) -> data::SinkResult {

@@ -141,7 +141,6 @@ int run_train(const TrainOptions& options) {
     auto lock = DirLock::acquire(run_dir, "run folder");
     if (!lock) throw CommandError(lock.error());
     run_lock = std::move(*lock);
-    remove_stale_temp_files(run_dir);
   }
 
   const fs::path data_dir = options.data;

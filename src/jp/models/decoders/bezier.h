@@ -1,4 +1,4 @@
-// Bezier basis matrices of the SIMPL decoder (simpl-reference.md §2.7, §8A.7), built in float64
+// Bezier basis matrices of the SIMPL decoder (simpl-spec.md §2.7, §8A.7), built in float64
 // as the reference's NumPy code does; cast to float32 they equal the reference's mat_T / mat_Tp.
 #pragma once
 

@@ -1,4 +1,4 @@
-// SIMPL's MLPDecoder with the Bezier head (simpl-reference.md §2.7).
+// SIMPL's MLPDecoder with the Bezier head (simpl-spec.md §2.7).
 #pragma once
 
 #include <torch/nn/modules/container/sequential.h>

@@ -1,4 +1,4 @@
-// Conv1d block (the ActorNet FPN lateral, simpl-reference.md §2.1): Conv1d (no bias) -> GroupNorm
+// Conv1d block (the ActorNet FPN lateral, simpl-spec.md §2.1): Conv1d (no bias) -> GroupNorm
 // [-> ReLU]. Children `conv`, `norm` as in the reference.
 #pragma once
 

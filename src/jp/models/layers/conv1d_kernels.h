@@ -1,4 +1,4 @@
-// Row kernels of ActorNet's CPU inference path (design.md §4): 1-D convolutions with kernel 3 and
+// Row kernels of ActorNet's CPU inference path (architecture.md §4): 1-D convolutions with kernel 3 and
 // padding 1 as one GEMM over channels-last im2col rows, GroupNorm with one group, and the FPN's
 // linear x2 upsampling. Tensors are channels last: x[b, t, c] at x + (b * length + t) * channels.
 // Compiled for AVX-512 / AVX2 / baseline with runtime dispatch (GCC target_clones).

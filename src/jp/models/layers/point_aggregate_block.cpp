@@ -21,7 +21,7 @@ torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
   auto h = fc1_->forward(x);                                   // [N_l, P, H]
   auto pooled = std::get<0>(h.max(/*dim=*/1, /*keepdim=*/true));  // [N_l, 1, H]
   // fc2's first Linear of cat([h, pooled]) = W_h h + (W_p pooled + b): the pooled half is the
-  // same for the P points of a lane, so it is computed once per lane (design.md §4; the
+  // same for the P points of a lane, so it is computed once per lane (architecture.md §4; the
   // [N_l, P, 2H] concatenation of the reference is never built).
   const int64_t hidden = options_.hidden_size();
   const auto& first = fc2_[0]->as<torch::nn::Linear>();

@@ -1,4 +1,4 @@
-// PointAggregateBlock of LaneNet (simpl-reference.md §2.3).
+// PointAggregateBlock of LaneNet (simpl-spec.md §2.3).
 #pragma once
 
 #include <torch/nn/module.h>
@@ -25,7 +25,7 @@ class PointAggregateBlockImpl : public torch::nn::Module {
   explicit PointAggregateBlockImpl(const PointAggregateBlockOptions& options);
 
   // x: [N_l, P, H] -> [N_l, P, H], or [N_l, H] with aggregate_out. Explicit dims: safe for
-  // N_l = 1 (simpl-reference §8B.4).
+  // N_l = 1 (simpl-spec §8B.4).
   torch::Tensor forward(const torch::Tensor& x);
 
  private:

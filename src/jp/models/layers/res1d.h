@@ -1,4 +1,4 @@
-// Res1d: the residual 1-D conv block of ActorNet (simpl-reference.md §2.1, from LaneGCN).
+// Res1d: the residual 1-D conv block of ActorNet (simpl-spec.md §2.1, from LaneGCN).
 #pragma once
 
 #include <torch/nn/module.h>

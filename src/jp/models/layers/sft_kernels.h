@@ -1,4 +1,4 @@
-// Row kernels of the fused SFT inference path (design.md §4): each call streams over rows of
+// Row kernels of the fused SFT inference path (architecture.md §4): each call streams over rows of
 // width D (D % 16 == 0) that are already in cache and fuses what ATen would do in 3-5 passes.
 // LayerNorm is the biased-variance LN of torch (y = (x - mean) * rsqrt(var + eps) * gamma + beta).
 // Compiled for AVX-512 / AVX2 / baseline with runtime dispatch (GCC target_clones).
@@ -40,7 +40,7 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
 // contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
 void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias = nullptr);
 
-// Pair memory and edge update of one tile (simpl-reference §2.5 steps 1 and 2, factorised), fused
+// Pair memory and edge update of one tile (simpl-spec §2.5 steps 1 and 2, factorised), fused
 // per block of pair rows so that each block's GEMM output is normalised while it is in L1. Pair
 // row t = r * senders + i (receiver r of the tile, sender i):
 //   mem[t, :] = relu(LN_m(edge[t, :] W_e^T + recv[r, :] + send[i, :]))

@@ -39,7 +39,7 @@ SftLayerImpl::SftLayerImpl(const SftLayerOptions& options) : options_(options) {
   const int64_t de = options.d_edge();
   JP_CHECK(options.n_head() > 0 && dm % options.n_head() == 0, "SftLayer: d_model ", dm,
            " not divisible by n_head ", options.n_head());
-  // Registration order = the reference state_dict order (simpl-reference §3).
+  // Registration order = the reference state_dict order (simpl-spec §3).
   memory_linear_ = PackedLinear(dm + dm + de, dm);
   memory_norm_ = make_layer_norm(dm);
   proj_memory_ = register_module(
@@ -159,7 +159,7 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
   auto edge_rows_in = leading(edge, 0, recv_rows);
 
   // memory[j, i] = relu(LN(W_e E[j, i] + (W_s x_j + b) + W_t x_i)): the [N, N, 3D] concat of the
-  // reference is never built (design.md §4).
+  // reference is never built (architecture.md §4).
   const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
   auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [R, D]
   auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [N, D]

@@ -1,4 +1,4 @@
-// SftLayer: one layer of SIMPL's Symmetric Fusion Transformer (simpl-reference.md §2.5).
+// SftLayer: one layer of SIMPL's Symmetric Fusion Transformer (simpl-spec.md §2.5).
 //
 // Edge layout (all paths, in and out): receiver-major, edge[j][i] = the reference's E[i, j], the
 // description of sender i in receiver j's frame. With this layout the attention of receiver j
@@ -63,7 +63,7 @@ class SftLayerImpl : public torch::nn::Module {
 
   // The literal reference: concat memory, nn.MultiheadAttention maths. All receivers.
   SftLayerOutput forward_reference(const torch::Tensor& node, const torch::Tensor& edge);
-  // Split memory projection + folded K/V attention (design.md §4); autograd-safe.
+  // Split memory projection + folded K/V attention (architecture.md §4); autograd-safe.
   SftLayerOutput forward_factorized(const torch::Tensor& node, const torch::Tensor& edge,
                                     SftRows rows = {});
   // C copies of a scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge

@@ -1,4 +1,4 @@
-// ActorNet (simpl-reference.md §2.2): Res1d groups at 4 scales, FPN with k=3 laterals and linear
+// ActorNet (simpl-spec.md §2.2): Res1d groups at 4 scales, FPN with k=3 laterals and linear
 // x2 upsampling (align_corners=False), an output Res1d, and the last time step.
 #pragma once
 

@@ -1,4 +1,4 @@
-// FusionNet (simpl-reference.md §2.4, §2.6): token projections, RPE embedding and the Symmetric
+// FusionNet (simpl-spec.md §2.4, §2.6): token projections, RPE embedding and the Symmetric
 // Fusion Transformer, run per scene over the tokens [actors ; lanes].
 #pragma once
 

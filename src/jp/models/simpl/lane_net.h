@@ -1,4 +1,4 @@
-// LaneNet (simpl-reference.md §2.3): per-node projection and two PointAggregateBlocks.
+// LaneNet (simpl-spec.md §2.3): per-node projection and two PointAggregateBlocks.
 #pragma once
 
 #include <torch/nn/module.h>

@@ -1,4 +1,4 @@
-// The SIMPL model (simpl-reference.md §2): ActorNet, LaneNet, FusionNet and a trajectory decoder
+// The SIMPL model (simpl-spec.md §2): ActorNet, LaneNet, FusionNet and a trajectory decoder
 // (`pred_net`, the MLP/Bezier decoder by default). Parameter names and order equal the reference
 // state dict (§3), so reference checkpoints load by name.
 #pragma once
