@@ -80,6 +80,46 @@ TEST(Experiment, TrainsEvaluatesTimesAndWritesBothTables) {
   EXPECT_NE(other.err.find("another configuration"), std::string::npos) << other.err;
 }
 
+// Warm starts and the second seed: joint_loss starts from the trained SIMPL's weights (recorded
+// in its run's configuration with the file's hash), SIMPL is trained again with seed + 1, and
+// the consistency columns appear because the interaction preset labels the validation scenes.
+TEST(Experiment, WarmStartSecondSeedAndConsistencyColumns) {
+  const auto dir = jp::testing::make_temp_dir("jp-experiment-warm");
+  const auto synth = run("synth --preset interaction --out " + (dir / "data").string() +
+                         " --scenarios 16 --seed 5 --splits train=0.5,val=0.5 --quiet");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const std::string base = "experiment --models marginal_recombination,joint_loss --data " +
+                           (dir / "data").string() + " --out " + (dir / "out").string() +
+                           " --warm-start marginal_recombination --second-seed marginal_recombination";
+  const auto first = run(base + kTiny);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  auto j = nlohmann::json::parse(read(dir / "out" / "results.json"));
+  ASSERT_EQ(j["runs"].size(), 3u);
+  EXPECT_EQ(j["runs"][2]["model"], "marginal_recombination_seed2");
+  ASSERT_EQ(j["table_one"].size(), 4u);  // constant velocity, (1), (2), (1) seed 2
+  EXPECT_EQ(j["table_one"][3]["row"], "(1) Marginal Recombination, seed 2");
+  EXPECT_NE(j["table_one"][3]["minSFDE"]["mean"], j["table_one"][1]["minSFDE"]["mean"]);
+  ASSERT_EQ(j["table_two"].size(), 2u);  // the seed repeat is not timed again
+  EXPECT_GT(j["table_one"][1]["interaction_scenarios"].get<int>(), 0);
+  const std::string md = read(dir / "out" / "tables.md");
+  EXPECT_NE(md.find("contradictory worlds"), std::string::npos) << md;
+  const std::string joint = read(dir / "out" / "runs" / "joint_loss" / "config.yaml");
+  EXPECT_NE(joint.find("runs/marginal_recombination/last.ckpt"), std::string::npos) << joint;
+  EXPECT_NE(joint.find("partial: true"), std::string::npos) << joint;
+  const std::string simpl = read(dir / "out" / "runs" / "marginal_recombination" / "config.yaml");
+  EXPECT_EQ(simpl.find("last.ckpt"), std::string::npos) << simpl;  // the source starts fresh
+  // A second call loads all three runs.
+  const auto again = run(base + kTiny);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  const auto j2 = nlohmann::json::parse(read(dir / "out" / "results.json"));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(j2["runs"][i]["status"], "loaded") << i;
+  // A model that is not listed is refused before any training.
+  const auto bad = run("experiment --models joint_loss --data " + (dir / "data").string() +
+                       " --out " + (dir / "o2").string() + " --warm-start multi_mlp" + kTiny);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--warm-start multi_mlp"), std::string::npos) << bad.err;
+}
+
 TEST(Experiment, BadInputIsAOneLineError) {
   const auto dir = jp::testing::make_temp_dir("jp-experiment-bad");
   const std::string configs = (jp::testing::source_dir() / "configs" / "paper").string();

@@ -101,6 +101,29 @@ TEST(ElboLoss, IsTheRegressionPlusBetaTimesTheMeanKl) {
   EXPECT_THROW(elbo_loss(c.out, c.targets, 0.5), ContractError);
 }
 
+// loss.scored_only narrows SIMPL's loss too: the same as SIMPL's loss on a TRAIN_MASK holding the
+// scored actors only (here actor 1 of scene 0).
+TEST(LossKinds, ScoredOnlyNarrowsTheSimplLoss) {
+  Case c = make_case();
+  c.out.velocities = torch::ones({3, 2, 2, 2});
+  c.targets.ang_fut = torch::zeros({3, 2, 2});
+  c.targets.yaw_loss_mask = torch::ones({3}, torch::kBool);
+  c.targets.scored_actor_indices = {{1}, {}};
+  LossSettings settings;
+  settings.kind = LossKind::kSimpl;
+  const auto all = training_loss(c.out, c.targets, settings);
+  settings.scene.scored_only = true;
+  const auto scored = training_loss(c.out, c.targets, settings);
+  data::SceneTargets narrowed = c.targets;
+  narrowed.train_mask = torch::tensor({false, true, false});
+  const auto expected = simpl_loss(c.out, narrowed, settings.simpl);
+  EXPECT_EQ(all.num_actors, 2);
+  EXPECT_EQ(scored.num_actors, 1);
+  EXPECT_DOUBLE_EQ(scored.loss.item<double>(), expected.loss.item<double>());
+  EXPECT_DOUBLE_EQ(scored.reg_loss.item<double>(), expected.reg_loss.item<double>());
+  EXPECT_NE(scored.loss.item<double>(), all.loss.item<double>());
+}
+
 TEST(LossKinds, ParseAndPrint) {
   for (const auto* name : {"simpl", "scene", "elbo"}) {
     EXPECT_EQ(to_string(*parse_loss_kind(name)), std::string(name));

@@ -5,6 +5,7 @@ jp_add_test(synth_tests
     geometry_test.cpp
     generator_test.cpp
     dataset_writer_test.cpp
+    interaction_test.cpp
   DEPS jp::synth jp::av2)
 
 # An independent reader (npm hyparquet under node, tests/io/read_with_hyparquet.mjs) reads a

@@ -125,7 +125,7 @@ TEST(SynthDataset, SameSeedSameBytesWhateverTheThreads) {
   ASSERT_TRUE(other) << other.error();
   const auto files_one = read_tree(root / "one");
   const auto files_three = read_tree(root / "three");
-  EXPECT_EQ(files_one.size(), 40u);  // 20 scenarios x (parquet + json)
+  EXPECT_EQ(files_one.size(), 41u);  // 20 scenarios x (parquet + json) + synth.json
   EXPECT_TRUE(files_one == files_three) << "threads changed the bytes written";
   EXPECT_EQ(one->rows, three->rows);
   EXPECT_EQ(one->bytes, three->bytes);
@@ -135,11 +135,53 @@ TEST(SynthDataset, SameSeedSameBytesWhateverTheThreads) {
   EXPECT_EQ(one->scenarios_per_split[1], 4);
   EXPECT_EQ(one->scenarios_per_split[2], 4);
   int64_t bytes = 0;
-  for (const auto& [path, contents] : files_one) bytes += static_cast<int64_t>(contents.size());
+  for (const auto& [path, contents] : files_one) {
+    if (path != kDatasetManifestName) bytes += static_cast<int64_t>(contents.size());
+  }
   EXPECT_EQ(one->bytes, bytes);
   // Writing again into the same folder replaces it with the same bytes.
   ASSERT_TRUE(write_dataset(small_config(root / "one", 11, 2)));
   EXPECT_TRUE(read_tree(root / "one") == files_three);
+}
+
+TEST(SynthDataset, OutputFolderOfAnotherDataSetIsRefusedUntouched) {
+  const fs::path root = jp::testing::make_temp_dir("jp-synth-other");
+  ASSERT_TRUE(write_dataset(small_config(root / "a", 11, 2)));
+  const auto before = read_tree(root / "a");
+  const auto manifest = inspect_output_folder(root / "a");
+  ASSERT_TRUE(manifest) << manifest.error();
+  EXPECT_TRUE(manifest->synth_dataset);
+  EXPECT_TRUE(manifest->complete);
+  EXPECT_EQ(manifest->identity, dataset_identity(small_config(root / "a", 11, 1)));
+  // Another seed, another count, another preset: refused, nothing changed.
+  DatasetConfig fewer = small_config(root / "a", 11, 1);
+  fewer.num_scenarios = 10;  // would leave 10 stale scenarios of the first set behind
+  DatasetConfig interaction = small_config(root / "a", 11, 1);
+  interaction.generator = preset_config("interaction", 11).value();
+  for (const DatasetConfig& config : {small_config(root / "a", 12, 1), fewer, interaction}) {
+    const auto refused = write_dataset(config);
+    ASSERT_FALSE(refused);
+    EXPECT_NE(refused.error().find("holds another synthetic data set (20 scenarios, seed 11"),
+              std::string::npos)
+        << refused.error();
+    EXPECT_NE(refused.error().find((root / "a").string()), std::string::npos) << refused.error();
+  }
+  EXPECT_TRUE(read_tree(root / "a") == before);
+  // A folder with other files (no synth.json) is refused without a lock file left in it.
+  fs::create_directories(root / "mine");
+  std::ofstream(root / "mine" / "notes.txt") << "keep";
+  const auto foreign = write_dataset(small_config(root / "mine", 11, 1));
+  ASSERT_FALSE(foreign);
+  EXPECT_NE(foreign.error().find("holds files but no synthetic data set"), std::string::npos)
+      << foreign.error();
+  EXPECT_EQ(std::distance(fs::directory_iterator(root / "mine"), fs::directory_iterator{}), 1);
+  // The same configuration with scenarios missing (e.g. an interrupted run) is written again.
+  fs::create_directories(root / "b");
+  DatasetConfig same = small_config(root / "b", 11, 1);
+  ASSERT_TRUE(write_dataset(same));
+  fs::remove_all(root / "b" / "train");
+  ASSERT_TRUE(write_dataset(same));
+  EXPECT_TRUE(read_tree(root / "b") == before);
 }
 
 TEST(SynthDataset, RoundTripThroughOurReader) {

@@ -80,8 +80,10 @@ TEST(SynthCli, WritesTheAv2TreeDeterministically) {
   const auto files = read_tree(root / "a");
   EXPECT_TRUE(files == read_tree(root / "b"));
   int parquet = 0, json = 0;
+  EXPECT_EQ(files.count("synth.json"), 1u);  // the data set's manifest
   for (const auto& [path, contents] : files) {
     const fs::path p(path);
+    if (path == "synth.json") continue;
     const std::string split = p.begin()->string();
     EXPECT_TRUE(split == "train" || split == "val" || split == "test") << path;
     const std::string id = p.parent_path().filename().string();
@@ -114,6 +116,8 @@ TEST(SynthCli, BadOptionsGiveOneErrorLine) {
                                           "synth" + out + " --splits train=0.7",
                                           "synth" + out + " --splits train=0.5,holdout=0.5",
                                           "synth" + out + " --layouts roundabout",
+                                          "synth" + out + " --preset rush_hour",
+                                          "synth" + out + " --preset interaction --layouts straight",
                                           "demo" + out + " --scenarios 0"};
   for (const std::string& args : cases) {
     SCOPED_TRACE(args);
@@ -123,6 +127,26 @@ TEST(SynthCli, BadOptionsGiveOneErrorLine) {
     EXPECT_EQ(r.err.rfind("jointpred: ", 0), 0u) << r.err;
   }
   EXPECT_FALSE(fs::exists(root / "x"));
+}
+
+TEST(SynthCli, AFolderHoldingAnotherDataSetIsRefused) {
+  const fs::path root = jp::testing::make_temp_dir("jp-synth-cli-other");
+  const std::string out = " --out " + (root / "a").string();
+  ASSERT_EQ(run("synth" + out + " --scenarios 6 --seed 3 --quiet").status, 0);
+  const auto before = read_tree(root / "a");
+  for (const std::string args : {"synth" + out + " --scenarios 4 --seed 3 --quiet",
+                                 "synth" + out + " --scenarios 6 --seed 3 --preset interaction"}) {
+    SCOPED_TRACE(args);
+    const Result r = run(args);
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("holds another synthetic data set (6 scenarios, seed 3"), std::string::npos)
+        << r.err;
+  }
+  EXPECT_TRUE(read_tree(root / "a") == before);
+  // The same command again is allowed: it writes the same bytes.
+  ASSERT_EQ(run("synth" + out + " --scenarios 6 --seed 3 --quiet").status, 0);
+  EXPECT_TRUE(read_tree(root / "a") == before);
 }
 
 TEST(SynthCli, DemoGeneratesAndInspects) {

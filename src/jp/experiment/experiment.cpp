@@ -16,6 +16,7 @@
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
 #include "jp/data/scene_tensors.h"
+#include "jp/eval/consistency.h"
 #include "jp/joint/recombination.h"
 #include "jp/models/threads.h"
 #include "jp/predict/predict_dataset.h"
@@ -23,6 +24,7 @@
 #include "jp/scene/simpl_scene.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/trainer.h"
+#include "jp/train/warm_start.h"
 
 namespace jp::experiment {
 
@@ -110,8 +112,54 @@ Expected<ModelRun> train_or_load(const std::string& name, const train::TrainConf
 
 // Table I row(s) of one model: deterministic models once; generative ones per variant (a: all
 // worlds sampled, b: world 1 = prior mean), each over `repeats` sampling seeds.
+using Labels = std::map<std::string, eval::InteractionOutcome>;
+
+// Table I metrics of one evaluation (one sampling seed) appended to the per-seed lists.
+struct RowSamples {
+  std::vector<double> sfde, sade, amr, acr, fde, ade, mr, contradictory, best_true, both;
+  int scenarios = 0;
+  int interaction_scenarios = 0;
+};
+
+Status add_samples(std::span<const eval::Forecast> forecasts, const Labels& labels, RowSamples* out) {
+  JP_ASSIGN_OR_RETURN(auto metrics, eval::evaluate_forecasts(forecasts));
+  const auto& a = metrics.aggregate;
+  out->sfde.push_back(a.min_sfde);
+  out->sade.push_back(a.min_sade);
+  out->amr.push_back(a.actor_mr);
+  out->acr.push_back(a.actor_cr);
+  out->fde.push_back(a.min_fde);
+  out->ade.push_back(a.min_ade);
+  out->mr.push_back(a.miss_rate);
+  out->scenarios = a.num_scenarios;
+  JP_ASSIGN_OR_RETURN(auto c, eval::evaluate_consistency(forecasts, metrics.scenarios, labels));
+  out->interaction_scenarios = c.num_scenarios;
+  if (c.num_scenarios > 0) {
+    out->contradictory.push_back(c.contradictory_world_share);
+    out->best_true.push_back(c.best_world_true_rate);
+    out->both.push_back(c.both_outcomes_share);
+  }
+  return Status::ok();
+}
+
+void fill_row(const RowSamples& s, TableOneRow* row) {
+  row->min_sfde = stat_of(s.sfde);
+  row->min_sade = stat_of(s.sade);
+  row->actor_mr = stat_of(s.amr);
+  row->actor_cr = stat_of(s.acr);
+  row->min_fde = stat_of(s.fde);
+  row->min_ade = stat_of(s.ade);
+  row->miss_rate = stat_of(s.mr);
+  row->contradictory = stat_of(s.contradictory);
+  row->best_world_true = stat_of(s.best_true);
+  row->both_outcomes = stat_of(s.both);
+  row->num_scenarios = s.scenarios;
+  row->interaction_scenarios = s.interaction_scenarios;
+}
+
 Expected<std::vector<TableOneRow>> evaluate_model(const std::string& name, const fs::path& ckpt,
                                                   const fs::path& val_data, bool generative,
+                                                  const Labels& labels,
                                                   const ExperimentOptions& options) {
   const PaperModel* paper = find_paper_model(name);
   std::vector<std::optional<bool>> variants = {std::nullopt};
@@ -126,7 +174,7 @@ Expected<std::vector<TableOneRow>> evaluate_model(const std::string& name, const
     } else {
       row.row = name + (generative ? (mean_first.value_or(false) ? " (b, prior mean)" : " (a)") : "");
     }
-    std::vector<double> sfde, sade, amr, acr, fde, ade, mr;
+    RowSamples samples;
     const int repeats = generative ? std::max(1, options.sample_repeats) : 1;
     for (int seed = 0; seed < repeats; ++seed) {
       predict::PredictOptions p;
@@ -138,24 +186,9 @@ Expected<std::vector<TableOneRow>> evaluate_model(const std::string& name, const
       p.mean_first = mean_first;
       p.show_progress = false;
       JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(p));
-      JP_ASSIGN_OR_RETURN(auto metrics, eval::evaluate_forecasts(predicted.forecasts));
-      const auto& a = metrics.aggregate;
-      sfde.push_back(a.min_sfde);
-      sade.push_back(a.min_sade);
-      amr.push_back(a.actor_mr);
-      acr.push_back(a.actor_cr);
-      fde.push_back(a.min_fde);
-      ade.push_back(a.min_ade);
-      mr.push_back(a.miss_rate);
-      row.num_scenarios = a.num_scenarios;
+      JP_RETURN_IF_ERROR(add_samples(predicted.forecasts, labels, &samples));
     }
-    row.min_sfde = stat_of(sfde);
-    row.min_sade = stat_of(sade);
-    row.actor_mr = stat_of(amr);
-    row.actor_cr = stat_of(acr);
-    row.min_fde = stat_of(fde);
-    row.min_ade = stat_of(ade);
-    row.miss_rate = stat_of(mr);
+    fill_row(samples, &row);
     rows.push_back(std::move(row));
   }
   return rows;
@@ -214,7 +247,7 @@ Expected<eval::TimingFit> time_model(const fs::path& ckpt, const std::vector<Tim
 
 // The constant-velocity reference row: one world per scenario, every scored actor extrapolated
 // from its last observed state (predict::constant_velocity_forecast).
-Expected<TableOneRow> constant_velocity_row(const fs::path& val_data) {
+Expected<TableOneRow> constant_velocity_row(const fs::path& val_data, const Labels& labels) {
   JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(val_data));
   std::vector<eval::Forecast> forecasts;
   for (const auto& files : index.scenarios) {
@@ -222,19 +255,12 @@ Expected<TableOneRow> constant_velocity_row(const fs::path& val_data) {
     if (!loaded || !loaded->scenario.has_future()) continue;
     forecasts.push_back(predict::constant_velocity_forecast(loaded->scenario));
   }
-  JP_ASSIGN_OR_RETURN(auto metrics, eval::evaluate_forecasts(forecasts));
-  const auto& a = metrics.aggregate;
+  RowSamples samples;
+  JP_RETURN_IF_ERROR(add_samples(forecasts, labels, &samples));
   TableOneRow row;
   row.model = "constant_velocity";
   row.row = "Constant velocity (1 world, reference)";
-  row.min_sfde = stat_of({a.min_sfde});
-  row.min_sade = stat_of({a.min_sade});
-  row.actor_mr = stat_of({a.actor_mr});
-  row.actor_cr = stat_of({a.actor_cr});
-  row.min_fde = stat_of({a.min_fde});
-  row.min_ade = stat_of({a.min_ade});
-  row.miss_rate = stat_of({a.miss_rate});
-  row.num_scenarios = a.num_scenarios;
+  fill_row(samples, &row);
   return row;
 }
 
@@ -269,7 +295,11 @@ Status write_results(const ExperimentResult& result, const ExperimentOptions& op
                               {"actorCR", stat_json(r.actor_cr)},
                               {"minFDE_focal", stat_json(r.min_fde)},
                               {"minADE_focal", stat_json(r.min_ade)},
-                              {"MR_focal", stat_json(r.miss_rate)}});
+                              {"MR_focal", stat_json(r.miss_rate)},
+                              {"interaction_scenarios", r.interaction_scenarios},
+                              {"contradictory_world_share", stat_json(r.contradictory)},
+                              {"best_world_true_outcome", stat_json(r.best_world_true)},
+                              {"both_outcomes_share", stat_json(r.both_outcomes)}});
   }
   for (const auto& r : result.table_two) {
     j["table_two"].push_back({{"model", r.model},
@@ -308,12 +338,32 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
   std::string md;
   const std::string k = std::to_string(num_worlds);
   md += "## Table I: prediction performance (validation split, K = " + k + ")\n\n";
+  // The scene-consistency columns when the validation split has interaction labels.
+  const bool consistency = std::any_of(result.table_one.begin(), result.table_one.end(),
+                                       [](const TableOneRow& r) { return r.interaction_scenarios > 0; });
   md += "| Model | minSFDE (K=" + k + ") | minSADE (K=" + k + ") | actorMR (K=" + k +
-        ") | actorCR (K=" + k + ") | scenarios |\n|---|---|---|---|---|---|\n";
+        ") | actorCR (K=" + k + ") | focal minFDE (K=" + k + ")";
+  if (consistency) md += " | contradictory worlds | best world's outcome right | both outcomes";
+  md += " | scenarios |\n|---|---|---|---|---|---|";
+  if (consistency) md += "---|---|---|";
+  md += "\n";
   for (const auto& r : result.table_one) {
     md += "| " + r.row + (r.generative ? " †" : "") + " | " + format_stat(r.min_sfde, 3) + " | " +
           format_stat(r.min_sade, 3) + " | " + format_stat(r.actor_mr, 3) + " | " +
-          format_stat(r.actor_cr, 4) + " | " + std::to_string(r.num_scenarios) + " |\n";
+          format_stat(r.actor_cr, 4) + " | " + format_stat(r.min_fde, 3) + " | ";
+    if (consistency) {
+      md += format_stat(r.contradictory, 3) + " | " + format_stat(r.best_world_true, 3) + " | " +
+            format_stat(r.both_outcomes, 3) + " | ";
+    }
+    md += std::to_string(r.num_scenarios) + " |\n";
+  }
+  if (consistency) {
+    int labelled = 0;
+    for (const auto& r : result.table_one) labelled = std::max(labelled, r.interaction_scenarios);
+    md += "\nScene consistency over the " + std::to_string(labelled) +
+          " labelled interaction scenes (docs/evaluation.md): the share of worlds in which both "
+          "actors of the interaction claim the conflict point at once, the share of scenes whose "
+          "best world follows the true order, and the share whose worlds hold both orders.\n";
   }
   md += "\n† generative: mean ± standard deviation over the sampling seeds.\n\n";
   md += "## Table II: inference time per scene (CPU)\n\n";
@@ -357,6 +407,13 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     JP_ASSIGN_OR_RETURN(auto config, train::load_train_config_layers(files, overrides));
     configs.push_back(config);
   }
+  for (const auto& [flag, model] : {std::pair{"--warm-start", &options.warm_start_from},
+                                    std::pair{"--second-seed", &options.second_seed_model}}) {
+    if (!model->empty() &&
+        std::find(options.models.begin(), options.models.end(), *model) == options.models.end()) {
+      return Error("experiment: " + std::string(flag) + " " + *model + " is not among --models");
+    }
+  }
   // One experiment per results folder; its runs are locked again by their trainers.
   JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(options.out, "experiment folder"));
   std::error_code ec;
@@ -394,21 +451,64 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   ExperimentResult result;
   result.markdown = options.out / "tables.md";
   result.json = options.out / "results.json";
-  JP_ASSIGN_OR_RETURN(auto reference_row, constant_velocity_row(val_data));
+  JP_ASSIGN_OR_RETURN(const auto val_index, av2::discover_dataset(val_data));
+  JP_ASSIGN_OR_RETURN(const Labels labels, eval::read_interaction_outcomes(val_index));
+  JP_ASSIGN_OR_RETURN(auto reference_row, constant_velocity_row(val_data, labels));
   result.table_one.push_back(std::move(reference_row));
+  // The models to train: the listed ones, then the second-seed run when asked for.
+  struct Job {
+    std::string name;        // run folder under runs/
+    std::string model;       // the configuration it trains
+    size_t config_index;     // into configs
+    std::string row_suffix;  // non-empty for the second-seed run
+  };
+  std::vector<Job> jobs;
   for (size_t i = 0; i < options.models.size(); ++i) {
-    const auto& name = options.models[i];
+    jobs.push_back({options.models[i], options.models[i], i, ""});
+  }
+  if (!options.second_seed_model.empty()) {
+    const auto it = std::find(options.models.begin(), options.models.end(), options.second_seed_model);
+    const size_t i = static_cast<size_t>(it - options.models.begin());
+    train::TrainConfig copy = configs[i];
+    copy.run.seed = configs[i].run.seed + 1;
+    configs.push_back(copy);
+    jobs.push_back({*it + "_seed2", *it, configs.size() - 1, ", seed 2"});
+  }
+  const bool warm = !options.warm_start_from.empty();
+  bool source_done = false;
+  for (const Job& job : jobs) {
+    const auto& name = job.name;
+    train::TrainConfig& config = configs[job.config_index];
     const fs::path run_dir = options.out / "runs" / name;
-    JP_ASSIGN_OR_RETURN(auto run, train_or_load(name, configs[i], {train_cache, val_cache}, run_dir));
+    if (warm && source_done && job.model != options.warm_start_from) {
+      // Started from the source model's weights; the file's hash makes it part of the run's
+      // identity, so a retrained source means a new run, not a silently reused one.
+      const fs::path source = options.out / "runs" / options.warm_start_from / train::kLastCheckpointName;
+      JP_ASSIGN_OR_RETURN(const std::string sha, train::sha256_file_hex(source));
+      config.init.checkpoint = source.string();
+      config.init.partial = true;
+      config.init.sha256 = sha;
+    }
+    JP_ASSIGN_OR_RETURN(auto run, train_or_load(name, config, {train_cache, val_cache}, run_dir));
     result.runs.push_back(run);
+    if (warm && name == options.warm_start_from) source_done = true;
     const fs::path ckpt = run_dir / train::kLastCheckpointName;
-    const bool generative = configs[i].model.kind == "cvae";
+    const bool generative = config.model.kind == "cvae";
     log::info("experiment: {}: evaluating on {}", name, val_data.string());
-    JP_ASSIGN_OR_RETURN(auto rows, evaluate_model(name, ckpt, val_data, generative, options));
-    for (auto& r : rows) result.table_one.push_back(std::move(r));
+    JP_ASSIGN_OR_RETURN(auto rows,
+                        evaluate_model(job.model, ckpt, val_data, generative, labels, options));
+    for (auto& r : rows) {
+      r.model = name;
+      r.row += job.row_suffix;
+      result.table_one.push_back(std::move(r));
+    }
+    if (!job.row_suffix.empty()) {  // the seed repeat is not timed again
+      JP_RETURN_IF_ERROR(write_results(result, options));
+      continue;
+    }
     log::info("experiment: {}: timing {} scenes", name, timing_scenes.size());
     JP_ASSIGN_OR_RETURN(auto fit, time_model(ckpt, timing_scenes, options));
-    const PaperModel* paper = find_paper_model(name);
+    const PaperModel* paper = find_paper_model(job.model);
     result.table_two.push_back({name, paper ? std::string(paper->timing_row) : name, fit});
     JP_RETURN_IF_ERROR(write_results(result, options));  // partial results survive a later failure
   }

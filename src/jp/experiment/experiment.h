@@ -45,6 +45,12 @@ struct ExperimentOptions {
   int sample_repeats = 3;               // generative models: evaluations with seeds 0..n-1
   int64_t max_timing_scenes = 0;        // scenes timed per model; 0: every validation scene
   int timing_repeats = 3;               // timed runs per scene (the median counts)
+  // Warm starts: every model listed after this one starts from the weights of its last.ckpt
+  // (init.checkpoint, init.partial: the tensors whose name and shape match). Empty: none.
+  std::string warm_start_from;
+  // Trains this model a second time with run.seed + 1 (runs/<name>_seed2) and adds its row, so
+  // that the tables show how much a result moves with the seed. Empty: none.
+  std::string second_seed_model;
 };
 
 // A metric over repeated evaluations (one value for deterministic models: std 0).
@@ -60,6 +66,9 @@ struct TableOneRow {
   Stat min_sfde, min_sade, actor_mr, actor_cr;  // multi-world, K worlds
   Stat min_fde, min_ade, miss_rate;             // single-agent (focal), for reference
   int num_scenarios = 0;
+  // Scene consistency on the labelled interaction scenes (eval/consistency.h); 0 scenes: none.
+  Stat contradictory, best_world_true, both_outcomes;
+  int interaction_scenarios = 0;
 };
 
 struct TableTwoRow {

@@ -25,8 +25,9 @@ namespace jp::losses {
 struct SceneLossOptions {
   double lambda_reg = 1.0;  // weight of the scene regression
   double lambda_cls = 0.1;  // weight of the scene classification (cross-entropy)
-  bool scored_only = false;  // regress only the scored actors (focal + category 2), the ones the
-                             // multi-world metrics judge; default: every actor (TRAIN_MASK)
+  bool scored_only = false;  // train on the scored actors only (focal + category 2), the ones the
+                             // multi-world metrics judge; default: every actor (TRAIN_MASK). Also
+                             // narrows SIMPL's loss (training_loss.h)
 
   Status validate() const;
 };

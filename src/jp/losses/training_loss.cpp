@@ -28,7 +28,13 @@ Status LossSettings::validate() const {
 LossTerms training_loss(const models::ModelOutput& output, const data::SceneTargets& targets,
                         const LossSettings& settings) {
   switch (settings.kind) {
-    case LossKind::kSimpl: return simpl_loss(output, targets, settings.simpl);
+    case LossKind::kSimpl: {
+      if (!settings.scene.scored_only) return simpl_loss(output, targets, settings.simpl);
+      // SIMPL's loss on the scored actors only: its TRAIN_MASK narrowed to them.
+      data::SceneTargets scored = targets;
+      scored.train_mask = loss_actor_mask(targets, true);
+      return simpl_loss(output, scored, settings.simpl);
+    }
     case LossKind::kScene: return scene_loss(output, targets, settings.scene);
     case LossKind::kElbo: return elbo_loss(output, targets, settings.beta, settings.scene.scored_only);
   }

@@ -18,4 +18,9 @@ jp_add_library(synth
     observation.cpp
     generator.cpp
     dataset_writer.cpp
-  PUBLIC_DEPS jp::core jp::av2)
+    interaction_label.cpp
+    interaction_mode.cpp
+    interaction_plan.cpp
+    interaction_measure.cpp
+  PUBLIC_DEPS jp::core jp::av2
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -13,6 +14,7 @@
 #include "jp/av2/scenario.h"
 #include "jp/av2/static_map_writer.h"
 #include "jp/core/dir_lock.h"
+#include "jp/core/file_util.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 
@@ -152,18 +154,123 @@ Status write_scenario_folder(const GeneratedScenario& generated, const std::file
     if (Status status = av2::write_scenario(generated.scenario, parquet); !status) return status;
   }
   if (Status status = av2::write_static_map(generated.map, json); !status) return status;
+  // The interaction label tells the future: train and val only.
+  std::filesystem::path label;
+  if (generated.interaction && !test_split) {
+    label = folder / interaction_label_file_name(id);
+    if (Status status = write_interaction_label(*generated.interaction, label); !status) return status;
+  }
   if (bytes_written != nullptr) {
     *bytes_written = static_cast<int64_t>(std::filesystem::file_size(parquet, ec)) +
                      static_cast<int64_t>(std::filesystem::file_size(json, ec));
+    if (!label.empty()) *bytes_written += static_cast<int64_t>(std::filesystem::file_size(label, ec));
   }
   return Status::ok();
+}
+
+namespace {
+
+constexpr char kManifestFormat[] = "jointpred-synth/1";
+
+nlohmann::json identity_json(const DatasetConfig& config) {
+  const GeneratorConfig& g = config.generator;
+  nlohmann::json layouts = nlohmann::json::array();
+  for (const LayoutKind kind : g.layouts) layouts.push_back(std::string(to_string(kind)));
+  const ObservationConfig& o = g.observation;
+  return {
+      {"num_scenarios", config.num_scenarios},
+      {"splits", {{"train", config.splits.train}, {"val", config.splits.val}, {"test", config.splits.test}}},
+      {"seed", g.seed},
+      {"layouts", layouts},
+      {"interaction", g.interaction},
+      {"forced_outcome", g.forced_outcome},
+      {"warmup_s", g.warmup_s},
+      {"traffic_level", {g.min_traffic_level, g.max_traffic_level}},
+      {"pedestrian_level", {g.min_pedestrian_level, g.max_pedestrian_level}},
+      {"max_attempts", g.max_attempts},
+      {"observation",
+       {{"sensor_range_m", o.sensor_range_m}, {"position_noise_m", o.position_noise_m},
+        {"range_noise_per_m", o.range_noise_per_m}, {"heading_noise_rad", o.heading_noise_rad},
+        {"slow_heading_noise_rad", o.slow_heading_noise_rad},
+        {"velocity_noise_mps", o.velocity_noise_mps}, {"noise_correlation", o.noise_correlation},
+        {"identity_switch_rate", o.identity_switch_rate}, {"min_track_steps", o.min_track_steps}}},
+  };
+}
+
+Status write_manifest(const DatasetConfig& config, bool complete) {
+  const nlohmann::json manifest = {{"format", kManifestFormat},
+                                   {"config", identity_json(config)},
+                                   {"complete", complete}};
+  return write_file_atomic(config.out_dir / kDatasetManifestName, manifest.dump(2) + "\n");
+}
+
+// "N scenarios, seed S, layouts a,b" of a manifest's config, for the refusal.
+std::string describe_identity(const std::string& identity) {
+  const auto j = nlohmann::json::parse(identity, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "another configuration";
+  std::string layouts;
+  for (const auto& l : j.value("layouts", nlohmann::json::array())) {
+    if (l.is_string()) layouts += (layouts.empty() ? "" : ",") + l.get<std::string>();
+  }
+  return fmt::format("{} scenarios, seed {}, {}layouts {}", j.value("num_scenarios", int64_t{0}),
+                     j.value("seed", uint64_t{0}), j.value("interaction", false) ? "interaction, " : "",
+                     layouts);
+}
+
+}  // namespace
+
+std::string dataset_identity(const DatasetConfig& config) { return identity_json(config).dump(); }
+
+Expected<FolderContents> inspect_output_folder(const std::filesystem::path& dir) {
+  FolderContents contents;
+  std::error_code ec;
+  if (!std::filesystem::exists(dir, ec)) return contents;
+  if (!std::filesystem::is_directory(dir, ec)) return Error{dir.string() + ": not a folder"};
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name == kDirLockName || name.find(".tmp.") != std::string::npos) continue;
+    contents.empty = false;
+    break;
+  }
+  if (ec) return Error{dir.string() + ": cannot list: " + ec.message()};
+  const auto manifest_path = dir / kDatasetManifestName;
+  if (contents.empty || !std::filesystem::exists(manifest_path, ec)) return contents;
+  JP_ASSIGN_OR_RETURN(const std::string text, read_file_text(manifest_path));
+  const auto manifest = nlohmann::json::parse(text, nullptr, false);
+  if (manifest.is_discarded() || !manifest.is_object() ||
+      manifest.value("format", std::string()) != kManifestFormat || !manifest.contains("config")) {
+    return Error{manifest_path.string() + ": not a " + kManifestFormat + " manifest"};
+  }
+  contents.synth_dataset = true;
+  contents.identity = manifest["config"].dump();
+  contents.complete = manifest.value("complete", false);
+  return contents;
 }
 
 Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
   if (Status status = config.validate(); !status) return status;
   const auto t0 = std::chrono::steady_clock::now();
+  // Nothing of another data set is overwritten, and no scenario of it stays mixed in with ours:
+  // checked before the lock (which writes .lock into the folder) and again under it.
+  const auto check_folder = [&]() -> Status {
+    JP_ASSIGN_OR_RETURN(const FolderContents existing, inspect_output_folder(config.out_dir));
+    if (!existing.empty && !existing.synth_dataset) {
+      return Status::error(config.out_dir.string() +
+                           ": holds files but no synthetic data set (no synth.json); nothing "
+                           "written (choose an empty or new folder)");
+    }
+    if (existing.synth_dataset && existing.identity != dataset_identity(config)) {
+      return Status::error(config.out_dir.string() + ": holds another synthetic data set (" +
+                           describe_identity(existing.identity) +
+                           "); nothing written (choose an empty or new folder, or remove it)");
+    }
+    return Status::ok();
+  };
+  if (Status status = check_folder(); !status) return status;
   // One writer per data set folder (a caller that locked it already shares the lock).
   JP_ASSIGN_OR_RETURN(const DirLock lock, DirLock::acquire(config.out_dir, "synthetic data set"));
+  if (Status status = check_folder(); !status) return status;
+  if (Status status = write_manifest(config, false); !status) return status;
   const ScenarioGenerator generator(config.generator);
   const auto counts = split_counts(config.num_scenarios, config.splits);
   std::error_code ec;
@@ -213,6 +320,7 @@ Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
       ++summary.scenarios_per_layout[static_cast<size_t>(generated.layout)];
       summary.bytes += bytes;
       summary.extra_attempts += generated.attempts - 1;
+      if (generated.interaction && split != Split::kTest) ++summary.interaction_labels;
       for (const av2::Track& track : generated.scenario.tracks) {
         if (split == Split::kTest && track.states.front().timestep >= av2::kNumObservedSteps) continue;
         ++summary.tracks;
@@ -233,6 +341,7 @@ Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
   }
   if (progress) progress->finish();
   if (!first_error.empty()) return Error{first_error};
+  if (Status status = write_manifest(config, true); !status) return status;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   log::debug("{}", describe(config, summary));
   return summary;
@@ -241,12 +350,14 @@ Expected<DatasetSummary> write_dataset(const DatasetConfig& config) {
 std::string describe(const DatasetConfig& config, const DatasetSummary& summary) {
   const int64_t total = summary.scenarios_per_split[0] + summary.scenarios_per_split[1] +
                         summary.scenarios_per_split[2];
+  const std::string labels =
+      summary.interaction_labels > 0 ? fmt::format(", {} interaction labels", summary.interaction_labels) : "";
   return fmt::format(
       "synth: wrote {} scenarios to {} (train {}, val {}, test {}; intersection {}, t_junction {}, "
-      "merge {}, straight {}; {} tracks, {} rows, {:.1f} MB) in {:.1f} s ({:.0f} scenarios/s)",
+      "merge {}, straight {}; {} tracks, {} rows{}, {:.1f} MB) in {:.1f} s ({:.0f} scenarios/s)",
       total, config.out_dir.string(), summary.scenarios_per_split[0], summary.scenarios_per_split[1],
       summary.scenarios_per_split[2], summary.scenarios_per_layout[0], summary.scenarios_per_layout[1],
-      summary.scenarios_per_layout[2], summary.scenarios_per_layout[3], summary.tracks, summary.rows,
+      summary.scenarios_per_layout[2], summary.scenarios_per_layout[3], summary.tracks, summary.rows, labels,
       static_cast<double>(summary.bytes) / 1e6, summary.seconds,
       static_cast<double>(total) / std::max(summary.seconds, 1e-9));
 }

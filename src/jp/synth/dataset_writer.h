@@ -1,6 +1,7 @@
 // Writes a synthetic data set in the AV2 directory layout:
 //   <out>/<split>/<id>/scenario_<id>.parquet and log_map_archive_<id>.json
-// for the splits train, val and test (test scenarios without future rows, as in AV2).
+// for the splits train, val and test (test scenarios without future rows, as in AV2), plus
+// interaction_<id>.json (interaction_label.h) for the interaction scenes of train and val.
 #pragma once
 
 #include <array>
@@ -35,7 +36,7 @@ Expected<std::vector<LayoutKind>> parse_layout_list(std::string_view text);
 std::array<int64_t, kNumSplits> split_counts(int64_t num_scenarios, const SplitFractions& fractions);
 
 struct DatasetConfig {
-  std::filesystem::path out_dir;    // created when missing; existing scenario folders are replaced
+  std::filesystem::path out_dir;    // created when missing; see write_dataset for a non-empty one
   int64_t num_scenarios = 100;      // total over all splits
   SplitFractions splits;            // shares of train / val / test
   GeneratorConfig generator;        // seed, layouts, behaviour and observation settings
@@ -52,15 +53,37 @@ struct DatasetSummary {
   int64_t tracks = 0;
   int64_t bytes = 0;            // parquet + json bytes written
   int64_t extra_attempts = 0;   // resimulations needed by the plausibility checks
+  int64_t interaction_labels = 0;  // interaction_<id>.json files written (train and val)
   double seconds = 0.0;
 };
 
-// Writes one generated scenario into split_dir/<id>/ (future removed when test_split).
+// Writes one generated scenario into split_dir/<id>/ (future removed when test_split; the
+// interaction label, when the scene has one, only when not test_split).
 Status write_scenario_folder(const GeneratedScenario& generated, const std::filesystem::path& split_dir,
                              bool test_split, int64_t* bytes_written = nullptr);
 
+// The data set's record, <out>/synth.json (format jointpred-synth/1): what was asked for
+// (scenarios, splits, seed, layouts, generator settings) and whether the writer finished.
+inline constexpr char kDatasetManifestName[] = "synth.json";
+// The identity of a data set configuration: the manifest's "config" object as canonical JSON
+// text (two configurations with the same identity write the same bytes).
+std::string dataset_identity(const DatasetConfig& config);
+// What `dir` holds as seen by write_dataset: nothing (missing or empty but for the lock and
+// temp files), a synthetic data set (its manifest's identity), or something else.
+struct FolderContents {
+  bool empty = true;
+  bool synth_dataset = false;   // holds a readable synth.json
+  std::string identity;         // its "config" identity when synth_dataset
+  bool complete = false;        // its writer finished
+};
+Expected<FolderContents> inspect_output_folder(const std::filesystem::path& dir);
+
 // Generates and writes the whole data set (scenario i of the seed always lands in the same split
 // with the same bytes, whatever config.threads); logs the summary line at debug level.
+// The output folder must be empty or missing, or hold a data set of the same identity (e.g. one
+// an interrupted run left incomplete: it is written again, the same bytes). A folder that holds
+// another data set or other files is refused and nothing in it is touched: a data set never
+// mixes scenarios of two configurations.
 Expected<DatasetSummary> write_dataset(const DatasetConfig& config);
 
 // One line: scenarios per split and layout, tracks, rows, megabytes, time and rate.

@@ -215,6 +215,21 @@ Status GeneratorConfig::validate() const {
     return Status::error("generator.min/max_pedestrian_level must satisfy 0 <= min <= max <= 1");
   }
   if (max_attempts < 1) return Status::error("generator.max_attempts must be >= 1");
+  if (forced_outcome < -1 || forced_outcome > 1) {
+    return Status::error("generator.forced_outcome must be -1 (draw), 0 or 1");
+  }
+  if (interaction) {
+    std::string unsupported;
+    for (LayoutKind kind : layouts) {
+      if (supports_interaction(kind)) continue;
+      const std::string name(to_string(kind));
+      if (unsupported.find(name) == std::string::npos) unsupported += (unsupported.empty() ? "" : ", ") + name;
+    }
+    if (!unsupported.empty()) {
+      return Status::error("generator.layouts: " + unsupported +
+                           ": no interaction scenes (interaction preset: intersection, t_junction)");
+    }
+  }
   if (Status status = observation.validate(); !status) return status;
   if (!(limits.max_accel_mps2 > 0.0 && limits.max_yaw_rate_rps > 0.0 && limits.speed_margin >= 1.0)) {
     return Status::error("generator.limits must be positive (speed_margin >= 1)");
@@ -254,7 +269,27 @@ ScenarioGenerator::ScenarioGenerator(GeneratorConfig config) : config_(std::move
   JP_CHECK(status.is_ok(), status.is_ok() ? std::string() : status.message());
 }
 
+bool supports_interaction(LayoutKind kind) {
+  return kind == LayoutKind::kIntersection || kind == LayoutKind::kTJunction;
+}
+
+Expected<GeneratorConfig> preset_config(std::string_view preset, uint64_t seed) {
+  GeneratorConfig config;
+  config.seed = seed;
+  if (preset == "default") return config;
+  if (preset == "interaction") {
+    config.interaction = true;
+    config.layouts = {LayoutKind::kIntersection, LayoutKind::kTJunction};
+    // Attempts whose layout has no usable conflict zone (all-way stop, lights) cost no
+    // simulation; about half of the simulated ones are kept.
+    config.max_attempts = 60;
+    return config;
+  }
+  return Error{"--preset: unknown preset '" + std::string(preset) + "' (valid: default, interaction)"};
+}
+
 GeneratedScenario ScenarioGenerator::generate(int64_t index) const {
+  if (config_.interaction) return generate_interaction(index);
   const GeneratorConfig& cfg = config_;
   GeneratedScenario out;
   out.scenario.scenario_id = scenario_uuid(cfg.seed, index);

@@ -70,7 +70,12 @@ bool visible_from_av(const SimulationResult& sim, int av, int agent, int step, d
 }
 
 ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
-                       const CityTransform& city, const ObservationConfig& config, Rng& rng) {
+                       const CityTransform& city, const ObservationConfig& config, Rng& rng,
+                       bool causal) {
+  const Rng base = rng;
+  auto stream = [&](uint64_t what, int agent, int step) {
+    return base.fork(hash_combine(hash_combine(what, static_cast<uint64_t>(agent)), static_cast<uint64_t>(step)));
+  };
   const int num_agents = static_cast<int>(sim.agents.size());
   const int T = av2::kNumTimesteps;
   std::vector<uint8_t> is_scored(static_cast<size_t>(num_agents), 0);
@@ -95,7 +100,19 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
         ++end;
       }
       const int length = end - t + 1;
-      if (!special && length >= 2 * config.min_track_steps + 6 && rng.bernoulli(config.identity_switch_rate)) {
+      if (causal) {
+        // The switch is placed from the run start, whatever the run's end.
+        Rng run_rng = stream(0x5e9, agent, t);
+        const bool switch_id = !special && run_rng.bernoulli(config.identity_switch_rate);
+        const int cut = t + config.min_track_steps + run_rng.uniform_int(0, 99);
+        const int gap = run_rng.uniform_int(1, 5);
+        if (switch_id && cut <= end - config.min_track_steps - 5) {
+          segments.push_back({agent, t, cut});
+          if (end - (cut + gap) + 1 >= config.min_track_steps) segments.push_back({agent, cut + gap, end});
+        } else if (length >= config.min_track_steps || special) {
+          segments.push_back({agent, t, end});
+        }
+      } else if (!special && length >= 2 * config.min_track_steps + 6 && rng.bernoulli(config.identity_switch_rate)) {
         // The tracker loses the object for a moment and re-acquires it under a new id.
         const int cut = rng.uniform_int(t + config.min_track_steps, end - config.min_track_steps - 5);
         const int gap = rng.uniform_int(1, 5);
@@ -112,7 +129,9 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
   std::stable_sort(segments.begin(), segments.end(), [](const Segment& a, const Segment& b) {
     return a.first != b.first ? a.first < b.first : a.agent < b.agent;
   });
-  int64_t next_id = 100000 + static_cast<int64_t>(rng.uniform_int(0, 700000));
+  Rng id_rng = stream(0x1d, -1, 0);
+  Rng& ids = causal ? id_rng : rng;
+  int64_t next_id = 100000 + static_cast<int64_t>(ids.uniform_int(0, 700000));
   ObservedTracks out;
   struct Pending {
     std::string id;
@@ -124,7 +143,7 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
     if (segment.agent == roles.av) {
       id = "AV";
     } else {
-      next_id += rng.uniform_int(1, 3);
+      next_id += ids.uniform_int(1, 3);
       id = std::to_string(next_id);
     }
     pending.push_back({id, segment});
@@ -136,6 +155,8 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
   for (const Pending& item : pending) {
     const Segment& seg = item.segment;
     const AgentRecord& record = sim.agents[static_cast<size_t>(seg.agent)];
+    Rng track_rng = stream(0x7a, seg.agent, seg.first);
+    Rng& noise = causal ? track_rng : rng;
     av2::Track track;
     track.track_id = item.id;
     track.object_type = record.object_type;
@@ -145,7 +166,7 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
       out.focal_track_id = item.id;
     } else if (is_scored[static_cast<size_t>(seg.agent)] && full) {
       track.category = TrackCategory::kScoredTrack;
-    } else if (full && (!record.is_static || rng.bernoulli(0.4))) {
+    } else if (full && (!record.is_static || noise.bernoulli(0.4))) {
       track.category = TrackCategory::kUnscoredTrack;
     } else {
       track.category = TrackCategory::kTrackFragment;
@@ -154,13 +175,13 @@ ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
     const bool av = seg.agent == roles.av;
     const bool vehicle = is_vehicle_like(record.object_type);
     const bool pedestrian = record.object_type == ObjectType::kPedestrian;
-    Jitter jx(config.noise_correlation, &rng);
-    Jitter jy(config.noise_correlation, &rng);
-    Jitter jh(config.noise_correlation, &rng);
-    Jitter jvx(config.noise_correlation, &rng);
-    Jitter jvy(config.noise_correlation, &rng);
+    Jitter jx(config.noise_correlation, &noise);
+    Jitter jy(config.noise_correlation, &noise);
+    Jitter jh(config.noise_correlation, &noise);
+    Jitter jvx(config.noise_correlation, &noise);
+    Jitter jvy(config.noise_correlation, &noise);
     // Static objects keep a constant heading bias (box orientation estimate).
-    const double static_bias = record.is_static ? rng.normal(0.0, config.slow_heading_noise_rad) : 0.0;
+    const double static_bias = record.is_static ? noise.normal(0.0, config.slow_heading_noise_rad) : 0.0;
     track.states.reserve(static_cast<size_t>(seg.last - seg.first + 1));
     for (int t = seg.first; t <= seg.last; ++t) {
       const TruthState& s = record.states[static_cast<size_t>(t)];

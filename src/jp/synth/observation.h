@@ -46,7 +46,14 @@ struct ObservedTracks {
 // Distance below which an agent counts as seen by the AV at a step.
 bool visible_from_av(const SimulationResult& sim, int av, int agent, int step, double range_m);
 
+// causal = false: one random stream for the whole scene (the default generator). causal = true
+// (interaction mode): every random choice about an agent's rows at a timestep depends only on
+// that agent, its run of visibility start and the steps up to it (own streams per agent, id
+// increments in order of first appearance, identity switches placed from the run start), so two
+// simulations that agree up to a step give tracks that agree up to that step, as long as the
+// visible runs and track categories agree (the generator checks that).
 ObservedTracks observe(const SimulationResult& sim, const TrackRoles& roles,
-                       const CityTransform& city, const ObservationConfig& config, Rng& rng);
+                       const CityTransform& city, const ObservationConfig& config, Rng& rng,
+                       bool causal = false);
 
 }  // namespace jp::synth

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstdio>
 
 #include "jp/synth/traffic_sim_internal.h"
 
@@ -55,9 +56,11 @@ SimulationResult TrafficSimulator::run() {
   step_ = -warmup_steps_;
   time_s_ = 0.0;
   seed_static_objects();
+  const bool no_pair = config_.interaction.enabled && !plan_interaction_pair();
   seed_initial_traffic();
 
   for (int step = -warmup_steps_; step < av2::kNumTimesteps; ++step) {
+    if (no_pair && config_.interaction.stop_without_pair) break;  // the caller discards this run
     step_ = step;
     time_s_ = (step + warmup_steps_) * kDt;
     rebuild_registry();
@@ -86,6 +89,7 @@ SimulationResult TrafficSimulator::run() {
       update_stop_state(agent);
       track_zone_passes(i);
     }
+    if (!pair_spawn_.empty()) spawn_interaction_pair();
     spawn_inflow();
     for (Agent& agent : agents_) {
       if (agent.active && agent.lane_bound) update_pose(agent);
@@ -110,6 +114,11 @@ SimulationResult TrafficSimulator::run() {
     out.agent_a = remap[static_cast<size_t>(a)];
     out.agent_b = remap[static_cast<size_t>(b)];
     result.interactions.push_back(out);
+  }
+  if (pair_x_ >= 0) {
+    const int a = remap[static_cast<size_t>(record_of_agent_[static_cast<size_t>(pair_x_)])];
+    const int b = remap[static_cast<size_t>(record_of_agent_[static_cast<size_t>(pair_y_)])];
+    if (a >= 0 && b >= 0) result.pair = {a, b, pair_zone_, pair_step_};
   }
   return result;
 }
@@ -388,8 +397,23 @@ bool TrafficSimulator::decide_first(int x_index, int zone_index, int x_side, dou
     const double dy = y.front() - y_begin;
     return dx != dy ? dx > dy : x_index < y_index;
   }
+  if (is_interaction_pair(x_index, y_index)) {
+    // Interaction mode: deferred until decide_step (neither yields to the other), then the
+    // planned order, at every zone the two share.
+    if (step_ < config_.interaction.decide_step) return true;
+    return x_index == (config_.interaction.lower_index_first ? pair_x_ : pair_y_);
+  }
   if (x_in) return true;
   if (y_in) return false;
+  if (pair_x_ >= 0) {
+    // Interaction mode: others let a pair member pass unless they are already committed.
+    const bool x_pair = x_index == pair_x_ || x_index == pair_y_;
+    const bool y_pair = y_index == pair_x_ || y_index == pair_y_;
+    if (x_pair != y_pair) {
+      const Agent& other = x_pair ? y : x;
+      if (!committed(other, x_pair ? y_begin : x_begin)) return x_pair;
+    }
+  }
 
   const uint64_t key = decision_key(zone_index, x_index, y_index);
   size_t slot = mix64(key) & (kDecisionCapacity - 1);
@@ -543,6 +567,11 @@ void TrafficSimulator::zone_constraint(int agent_index, Constraint* c) {
         }
         if (decide_first(agent_index, z, side, z0, z1, reg.agent, w0, w1)) continue;
         double a = kInf;
+        if (is_interaction_pair(agent_index, reg.agent) &&
+            soft_yield(agent_index, reg.agent, z, z0, z1, w0, w1, &a)) {
+          c->take(a, reg.agent, true, InteractionKind::kYield);
+          continue;
+        }
         if (zone.kind == ZoneKind::kMerge) {
           const double rx = z1 - agent.S;
           const double ry = w1 - other.S;
@@ -648,6 +677,7 @@ void TrafficSimulator::consider_lane_change(int agent_index) {
   Agent& agent = agents_[static_cast<size_t>(agent_index)];
   if (agent.lc_active || agent.lc_cooldown > 0 || agent.v < 3.0) return;
   if (agent.agent_class == AgentClass::kBike) return;
+  if (pair_x_ >= 0 && (agent_index == pair_x_ || agent_index == pair_y_)) return;  // keeps its lane
   const int cur = agent.route[static_cast<size_t>(agent.route_pos)];
   const SimLane& lane = layout_.lanes[static_cast<size_t>(cur)];
   if (!lane.allow_lane_change || lane.is_intersection) return;
@@ -660,6 +690,7 @@ void TrafficSimulator::consider_lane_change(int agent_index) {
     if (nb < 0) continue;
     const SimLane& target = layout_.lanes[static_cast<size_t>(nb)];
     if (!class_may_use(agent.agent_class, target.lane_type) || target.is_intersection) continue;
+    if (!pair_lane_.empty() && pair_lane_[static_cast<size_t>(nb)] != 0) continue;  // kept free
     const float cost_nb = layout_.cost(agent.agent_class, agent.dest_group, nb);
     if (!std::isfinite(cost_nb)) continue;
     const int lc_nb = static_cast<int>(cost_nb / RoadLayout::kLaneChangeCost);

@@ -18,6 +18,31 @@
 
 namespace jp::synth {
 
+// Interaction mode (the interaction benchmark, docs/synth.md). Before the warm-up the simulation
+// places a pair of cars itself (interaction_plan.cpp): it picks a crossing conflict zone whose two
+// lanes are reached from two entry lanes by lane following alone, without a stop sign, a blocker
+// or a light that is not green on the way; keeps both approaches free of other traffic; and
+// spawns the two cars (during the warm-up) with cruise speeds and entry times such that, driving
+// freely, the earlier passes the conflict point (centre 2 m before it) at a timestep in
+// [arrive_min_step, arrive_max_step] and the other at most max_arrival_gap_steps later. Others
+// let a pair member pass unless already committed. Neither member yields to the other before
+// decide_step; from decide_step on, the one named by lower_index_first passes first and the other
+// slows down to reach the point where the footprints would touch yield_margin_s after the first
+// has left it, stopping only if it must. Nothing before decide_step depends on
+// lower_index_first, so both values give the same states up to decide_step - 1.
+struct InteractionPlan {
+  bool enabled = false;
+  bool lower_index_first = true;  // the pair member created first passes first (else the other)
+  int decide_step = av2::kNumObservedSteps;
+  int arrive_min_step = 64;       // free pass (centre 2 m from the conflict point) of the earlier
+  int arrive_max_step = 74;       // member in [min, max] ...
+  int max_arrival_gap_steps = 6;  // ... and of the later one at most this many steps after
+  double min_speed = 6.5;         // cruise speed of the pair, m/s (curves may lower it)
+  double max_speed = 9.5;
+  double yield_margin_s = 0.2;    // the yielding member arrives this long after the way is clear
+  bool stop_without_pair = false; // end the run at once when no pair can be placed
+};
+
 struct SimConfig {
   double warmup_s = 7.0;            // simulated before timestep 0 so that traffic is flowing
   double traffic_level = 0.6;       // demand scale 0..1 (seeding density and inflow)
@@ -27,6 +52,7 @@ struct SimConfig {
   double motorcycle_share = 0.02;   // share of motorcyclists
   double parking_occupancy = 0.5;   // probability that a parking spot holds a car
   double static_object_rate = 0.2;  // probability that a furniture spot holds an object
+  InteractionPlan interaction;      // off by default
 };
 
 // Noise-free state of an agent at one timestep, layout frame.
@@ -66,9 +92,18 @@ struct Interaction {
   InteractionKind kind = InteractionKind::kYield;
 };
 
+// The pair of the interaction mode (-1 when none was found).
+struct InteractionPair {
+  int agent_a = -1;       // indices into SimulationResult::agents; agent_a was created first
+  int agent_b = -1;
+  int zone = -1;          // index into RoadLayout::zones
+  int select_step = -1;   // step at which the pair was picked
+};
+
 struct SimulationResult {
   std::vector<AgentRecord> agents;
   std::vector<Interaction> interactions;
+  InteractionPair pair;   // interaction mode only
 };
 
 class TrafficSimulator {
@@ -133,6 +168,17 @@ class TrafficSimulator {
   bool crosswalk_clear_for(const Agent& ped) const;
   void crosswalk_constraint(int agent_index, Constraint* constraint);
 
+  // Interaction mode (interaction_plan.cpp).
+  bool plan_interaction_pair();
+  void spawn_interaction_pair();
+  void free_drive_step(Agent& agent);
+  bool predict_free_drive(Agent agent, double entry, int max_steps, std::vector<double>* S);
+  bool soft_yield(int agent_index, int other_index, int zone, double z0, double z1, double w0,
+                  double w1, double* accel) const;
+  bool is_interaction_pair(int a, int b) const {
+    return pair_x_ >= 0 && ((a == pair_x_ && b == pair_y_) || (a == pair_y_ && b == pair_x_));
+  }
+
   void record(int step);
   void finish_interactions();
   void close_yield(Agent& agent);
@@ -160,6 +206,15 @@ class TrafficSimulator {
   std::vector<Interaction> interactions_;
   std::vector<AgentRecord> records_;
   std::vector<int> record_of_agent_;
+  int pair_x_ = -1;       // interaction mode: the pair (agent indices, pair_x_ < pair_y_)
+  int pair_y_ = -1;
+  int pair_zone_ = -1;
+  int pair_step_ = -1;
+  std::array<double, 2> pair_point_s_ = {0.0, 0.0};  // conflict point on the zone's two lanes, m
+  double pair_cross_sin_ = 1.0;            // |sin| of the angle between the lanes there
+  std::vector<Agent> pair_spawn_;          // the prepared pair members, spawned at pair_spawn_step_
+  std::array<int, 2> pair_spawn_step_ = {0, 0};
+  std::vector<uint8_t> pair_lane_;         // per lane: on a pair member's approach (kept free)
   int step_ = 0;          // current step; negative during warm-up, 0..109 recorded
   double time_s_ = 0.0;   // seconds since the start of the warm-up
   int warmup_steps_ = 0;

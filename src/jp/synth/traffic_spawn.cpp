@@ -196,6 +196,7 @@ void TrafficSimulator::seed_initial_traffic() {
   for (int l = 0; l < static_cast<int>(layout_.lanes.size()); ++l) {
     const SimLane& lane = layout_.lanes[static_cast<size_t>(l)];
     if (lane.is_intersection) continue;
+    if (!pair_lane_.empty() && pair_lane_[static_cast<size_t>(l)] != 0) continue;  // interaction pair's approach
     const bool bike_lane = lane.lane_type == LaneType::kBike;
     const bool bus_lane = lane.lane_type == LaneType::kBus;
     const double mean_gap = bike_lane ? 90.0 : (bus_lane ? 120.0 : 18.0 + 60.0 * (1.0 - level));
@@ -307,6 +308,9 @@ void TrafficSimulator::spawn_inflow() {
   for (size_t e = 0; e < layout_.entry_lanes.size(); ++e) {
     if (time_s_ < next_arrival_s_[e]) continue;
     const int l = layout_.entry_lanes[e];
+    // Interaction mode: no inflow on the pair's approaches (nobody ahead of a member, nobody
+    // right behind it that the other member would have to wait for).
+    if (!pair_lane_.empty() && pair_lane_[static_cast<size_t>(l)] != 0) continue;
     const SimLane& lane = layout_.lanes[static_cast<size_t>(l)];
     AgentClass agent_class = AgentClass::kCar;
     ObjectType type = ObjectType::kVehicle;

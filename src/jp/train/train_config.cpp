@@ -20,6 +20,8 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("model.d_embed", "token width D", &model.d_embed);
   r.add("model.n_scene_layer", "SFT layers", &model.n_scene_layer);
   r.add("model.n_scene_head", "attention heads", &model.n_scene_head);
+  r.add("model.n_fpn_scale", "ActorNet FPN scales (widths 32, 64, 128, 256 at 4, the reference)",
+        &model.n_fpn_scale);
   r.add("model.dropout", "SFT dropout", &model.dropout);
   r.add("model.num_modes", "modes K", &model.num_modes);
   r.add("model.pred_steps", "future steps T at 10 Hz", &model.pred_steps);
@@ -31,7 +33,8 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("loss.lambda_reg", "scene loss: regression weight", &scene_loss.lambda_reg);
   r.add("loss.lambda_cls", "scene loss: classification weight", &scene_loss.lambda_cls);
   r.add("loss.beta", "ELBO: weight of the KL term", &beta);
-  r.add("loss.scored_only", "scene loss / ELBO: regress the scored actors only", &scene_loss.scored_only);
+  r.add("loss.scored_only", "train on the scored actors only (every loss: SIMPL's TRAIN_MASK, the scene regression, the ELBO)",
+        &scene_loss.scored_only);
   r.add("loss.cls_coef", "classification weight", &loss.cls_coef);
   r.add("loss.reg_coef", "regression weight", &loss.reg_coef);
   r.add("loss.yaw_coef", "yaw weight", &loss.yaw_coef);
@@ -104,6 +107,8 @@ Status TrainConfig::validate() const {
     return Error("model.n_scene_head (" + std::to_string(model.n_scene_head) +
                  ") must divide model.d_embed (" + std::to_string(model.d_embed) + ")");
   }
+  // The FPN halves the history n_fpn_scale - 1 times: 2^(n_fpn_scale - 1) must divide it.
+  JP_RETURN_IF_ERROR(in_range("model.n_fpn_scale", model.n_fpn_scale, 1, 5));
   JP_RETURN_IF_ERROR(in_range("model.num_modes", model.num_modes, 1, 64));
   // AV2 scenarios have 60 future steps (6 s at 10 Hz): the model cannot predict more.
   JP_RETURN_IF_ERROR(in_range("model.pred_steps", model.pred_steps, 1, av2::kNumFutureSteps));
@@ -206,6 +211,7 @@ models::SimplOptions TrainConfig::simpl_options() const {
   models::SimplOptions o;
   o.d_actor(model.d_embed).d_lane(model.d_embed).d_rpe(model.d_embed).d_embed(model.d_embed);
   o.n_scene_layer(model.n_scene_layer).n_scene_head(model.n_scene_head).dropout(model.dropout);
+  o.n_fpn_scale(model.n_fpn_scale);
   o.num_modes(model.num_modes).pred_steps(model.pred_steps).bezier_order(model.bezier_order);
   models::FusionPath path = models::FusionPath::kFused;
   models::parse_fusion_path(model.fusion_path, &path);

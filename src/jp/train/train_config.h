@@ -27,6 +27,7 @@ struct ModelConfig {
   int64_t d_embed = 128;          // token width D (actor, lane, edge and fusion widths)
   int64_t n_scene_layer = 4;      // SFT layers
   int64_t n_scene_head = 8;       // attention heads
+  int64_t n_fpn_scale = 4;        // ActorNet FPN scales (group widths 32, 64, ... 2^(4+n))
   double dropout = 0.1;           // SFT dropout (train mode)
   int64_t num_modes = 6;          // K
   int64_t pred_steps = 60;        // T, future steps at 10 Hz

@@ -1,17 +1,20 @@
-// `jointpred demo [--out DIR] [--scenarios N] [--seed S] [--threads N]`: the README's main
-// command. Runs the pipeline end to end on a small synthetic data set, in process:
-//   1. synth    generate N AV2-format scenarios into DIR/data (train / val / test)
+// `jointpred demo [--out DIR] [--scenarios N] [--seed S] [--preset P] [--threads N] [--epochs N]`:
+// the README's main command. Runs the pipeline end to end on a synthetic data set, in process:
+//   1. synth    generate N AV2-format scenarios into DIR/data (train / val / test), by default
+//               the interaction benchmark (docs/synth.md)
 //   2. inspect  load every scenario back through the AV2 reader and total what is there
-//   3. train    (torch builds) a small SIMPL (configs/simpl_small.yaml values) on train/, DIR/run
+//   3. train    (torch builds) a small SIMPL (the embedded configs/demo.yaml) on train/, DIR/run
 //   4. evaluate (torch builds) predict val/ and score it: marginal recombination vs naive worlds
-//   5. render   (torch + render builds) the predicted worlds of one val scene and the training
-//               curves as PNG figures
-// and prints a short report. Each stage is one function over the shared DemoContext; later
+//               vs constant velocity, with the scene consistency of the interaction scenes
+//   5. render   (torch + render builds) the predicted worlds of an interaction scene and the
+//               training curves as PNG figures
+// and prints a short report that ends with how the model compares with constant velocity. Each stage is one function over the shared DemoContext; later
 // stages (preprocess, train, evaluate, render) append themselves to demo_stages().
 #include <algorithm>
 #include <array>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -33,6 +36,8 @@
 #include "jp/eval/metrics.h"
 #include "jp/predict/predict_dataset.h"
 #include "jp/predict/predictor.h"
+#include "jp/eval/consistency.h"
+#include "jp/train/embedded_configs.h"
 #include "jp/train/trainer.h"
 #endif
 #if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
@@ -46,25 +51,28 @@ namespace jp::cli {
 namespace {
 
 struct DemoOptions {
-  std::string out = "demo-out";  // working folder; the data set goes to <out>/data
-  std::string scenarios = "40";  // synthetic scenarios over train / val / test
+  std::string out = "demo-out";     // working folder; the data set goes to <out>/data
+  std::string scenarios = "400";    // synthetic scenarios over train / val / test
   std::string seed = "1";
+  std::string preset = "interaction";  // synth preset
   std::string threads = "1";
-  std::string epochs = "4";      // training epochs (torch builds)
+  std::string epochs;               // training epochs (torch builds); empty: configs/demo.yaml's
 };
 
 // What the stages share: options in, each stage's results out for the ones after it.
 struct DemoContext {
   std::filesystem::path work_dir;
   std::filesystem::path data_dir;  // <work_dir>/data, the AV2 tree
-  int64_t num_scenarios = 40;
+  int64_t num_scenarios = 400;
   uint64_t seed = 1;
+  std::string preset = "interaction";
   int threads = 1;
   synth::DatasetSummary synth_summary;  // filled by the synth stage
-  int64_t epochs = 4;                   // training epochs (torch builds)
+  int64_t epochs = 0;                   // training epochs (torch builds); 0: the config's
   std::filesystem::path run_dir;        // <work_dir>/run, filled by the train stage
 #ifdef JP_WITH_TORCH
   std::vector<eval::Forecast> recombined;  // val forecasts (recombination), evaluate stage
+  std::vector<std::string> verdict;        // the closing lines: the model against the baseline
 #endif
 };
 
@@ -79,17 +87,29 @@ std::vector<std::string> run_synth_stage(DemoContext& context) {
   synth::DatasetConfig config;
   config.out_dir = context.data_dir;
   config.num_scenarios = context.num_scenarios;
-  config.generator.seed = context.seed;
+  auto generator = synth::preset_config(context.preset, context.seed);
+  if (!generator) throw CommandError("demo: --preset: " + generator.error());
+  config.generator = std::move(*generator);
   config.threads = context.threads;
   config.show_progress = false;
+  // The demo's own data set of an earlier demo with other settings is replaced; anything else in
+  // DIR/data is refused by write_dataset, untouched.
+  auto existing = synth::inspect_output_folder(context.data_dir);
+  if (!existing) throw CommandError("demo: " + existing.error());
+  if (existing->synth_dataset && existing->identity != synth::dataset_identity(config)) {
+    std::error_code ec;
+    std::filesystem::remove_all(context.data_dir, ec);
+    if (ec) throw CommandError("demo: cannot remove " + context.data_dir.string() + ": " + ec.message());
+  }
   const auto summary = synth::write_dataset(config);
   if (!summary) throw CommandError("demo: " + summary.error());
   context.synth_summary = *summary;
   const auto& s = *summary;
   return {
-      fmt::format("{} scenarios in {} (train {}, val {}, test {})", context.num_scenarios,
-                  context.data_dir.string(), s.scenarios_per_split[0], s.scenarios_per_split[1],
-                  s.scenarios_per_split[2]),
+      fmt::format("{} scenarios ({} preset) in {} (train {}, val {}, test {}; {} interaction labels)",
+                  context.num_scenarios, context.preset, context.data_dir.string(),
+                  s.scenarios_per_split[0], s.scenarios_per_split[1], s.scenarios_per_split[2],
+                  s.interaction_labels),
       fmt::format("layouts: intersection {}, t_junction {}, merge {}, straight {}",
                   s.scenarios_per_layout[0], s.scenarios_per_layout[1], s.scenarios_per_layout[2],
                   s.scenarios_per_layout[3]),
@@ -150,15 +170,18 @@ std::vector<std::string> run_inspect_stage(DemoContext& context) {
 }
 
 #ifdef JP_WITH_TORCH
-// The small CPU configuration of configs/simpl_small.yaml, embedded so that the demo runs from
-// any folder.
+// The demo's recipe, configs/demo.yaml as embedded in the binary (so that the demo runs from any
+// folder, whatever files lie in it), with the seed, threads and epochs of the command line.
 train::TrainConfig demo_train_config(const DemoContext& context) {
-  auto config = train::load_train_config(
-      "", {"model.d_embed=32", "model.n_scene_layer=2", "model.n_scene_head=4",
-           "optim.lr=2e-3", "optim.decay_epoch=" + std::to_string(std::max<int64_t>(1, context.epochs - 1)),
-           "optim.lr_decayed=5e-4", "run.batch_size=4", "run.seed=" + std::to_string(context.seed),
-           "run.epochs=" + std::to_string(context.epochs),
-           "run.threads=" + std::to_string(context.threads)});
+  const train::EmbeddedConfig* recipe = nullptr;
+  for (const auto& c : train::embedded_configs()) {
+    if (std::string_view(c.name) == "demo.yaml") recipe = &c;
+  }
+  if (recipe == nullptr) throw CommandError("demo: configs/demo.yaml is not embedded in this build");
+  std::vector<std::string> overrides = {"run.seed=" + std::to_string(context.seed),
+                                        "run.threads=" + std::to_string(context.threads)};
+  if (context.epochs > 0) overrides.push_back("run.epochs=" + std::to_string(context.epochs));
+  auto config = train::load_train_config_text(recipe->text, "configs/demo.yaml (embedded)", overrides);
   if (!config) throw CommandError("demo: " + config.error());
   return *config;
 }
@@ -180,25 +203,56 @@ std::vector<std::string> run_train_stage(DemoContext& context) {
     if (!built) throw CommandError("demo: " + built.error());
     (std::string(split) == "train" ? data.train_cache : data.val_cache) = cache;
   }
-  auto trainer = train::Trainer::create(demo_train_config(context), data, context.run_dir, false);
+  const train::TrainConfig config = demo_train_config(context);
+  auto trainer = train::Trainer::create(config, data, context.run_dir, false);
   if (!trainer) throw CommandError("demo: " + trainer.error());
   auto summary = (*trainer)->run();
   if (!summary) throw CommandError("demo: " + summary.error());
   const auto& first = summary->history.front();
   const auto& last = summary->history.back();
+  context.epochs = config.run.epochs;
+  double seconds = 0.0;
+  for (const auto& r : summary->history) seconds += r.train_seconds;
   return {
-      fmt::format("SIMPL D=32, 2 SFT layers, K=6, {} epochs on {} scenes -> {}", context.epochs,
-                  last.train_scenes, context.run_dir.string()),
+      fmt::format("SIMPL D={}, {} SFT layers, K={}, {} epochs on {} scenes in {:.0f} s -> {}",
+                  config.model.d_embed, config.model.n_scene_layer, config.model.num_modes,
+                  config.run.epochs, last.train_scenes, seconds, context.run_dir.string()),
       fmt::format("train loss {:.3f} -> {:.3f}; val brier-minFDE6 {:.3f} -> {:.3f}",
                   first.train_loss, last.train_loss, first.val.brier_fde_k, last.val.brier_fde_k),
   };
 }
 
+// One report line of a scored forecast set, with the scene consistency when there are labels.
+std::string metrics_line(const char* name, const eval::AggregateMetrics& m,
+                         const eval::AggregateConsistency& c) {
+  std::string line = fmt::format(
+      "{:<20} minSADE {:6.3f}  minSFDE {:6.3f}  actorMR {:.3f}  actorCR {:.3f} | focal minFDE "
+      "{:6.3f}",
+      name, m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.min_fde);
+  if (c.num_scenarios > 0) {
+    line += fmt::format(" | contradictory worlds {:.3f}, best world's order right {:.3f}",
+                        c.contradictory_world_share, c.best_world_true_rate);
+  }
+  return line;
+}
+
 std::vector<std::string> run_evaluate_stage(DemoContext& context) {
+  auto index = av2::discover_dataset(context.data_dir / "val");
+  if (!index) throw CommandError("demo: " + index.error());
+  auto labels = eval::read_interaction_outcomes(*index);
+  if (!labels) throw CommandError("demo: " + labels.error());
+  const auto score = [&](const std::vector<eval::Forecast>& forecasts) {
+    auto metrics = eval::evaluate_forecasts(forecasts);
+    if (!metrics) throw CommandError("demo: " + metrics.error());
+    auto consistency = eval::evaluate_consistency(forecasts, metrics->scenarios, *labels);
+    if (!consistency) throw CommandError("demo: " + consistency.error());
+    return std::pair{metrics->aggregate, *consistency};
+  };
   std::vector<std::string> lines;
+  eval::AggregateMetrics recombined{};
   for (const auto assembly : {joint::WorldAssembly::kRecombine, joint::WorldAssembly::kNaive}) {
     predict::PredictOptions options;
-    options.checkpoint = context.run_dir / train::kBestCheckpointName;
+    options.checkpoint = context.run_dir / train::kLastCheckpointName;
     options.data = context.data_dir / "val";
     options.worlds = assembly;
     options.threads = context.threads;
@@ -209,31 +263,38 @@ std::vector<std::string> run_evaluate_stage(DemoContext& context) {
     if (Status status = eval::write_forecasts_json(file, predicted->forecasts); !status) {
       throw CommandError("demo: " + status.message());
     }
-    if (assembly == joint::WorldAssembly::kRecombine) context.recombined = predicted->forecasts;
-    auto metrics = eval::evaluate_forecasts(predicted->forecasts);
-    if (!metrics) throw CommandError("demo: " + metrics.error());
-    const auto& m = metrics->aggregate;
-    lines.push_back(fmt::format(
-        "{:<9} worlds: minSADE {:.3f}  minSFDE {:.3f}  actorMR {:.3f}  actorCR {:.3f} | focal "
-        "minFDE {:.3f} MR {:.3f}  ({} scenarios -> {})",
-        joint::to_string(assembly), m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.min_fde,
-        m.miss_rate, m.num_scenarios, file.string()));
+    const auto [m, c] = score(predicted->forecasts);
+    if (assembly == joint::WorldAssembly::kRecombine) {
+      context.recombined = predicted->forecasts;
+      recombined = m;
+    }
+    lines.push_back(metrics_line(
+        assembly == joint::WorldAssembly::kRecombine ? "SIMPL, recombined" : "SIMPL, naive worlds",
+        m, c));
   }
-  // The constant-velocity baseline on the same scenes, for scale.
-  auto index = av2::discover_dataset(context.data_dir / "val");
-  if (!index) throw CommandError("demo: " + index.error());
+  // The constant-velocity baseline on the same scenes.
   std::vector<eval::Forecast> cv;
   for (const auto& files : index->scenarios) {
-    auto scenario = av2::Scenario::load(files.scenario_path);
+    auto scenario = av2::load_scenario_file(files);
     if (scenario && scenario->has_future()) cv.push_back(predict::constant_velocity_forecast(*scenario));
   }
-  if (auto metrics = eval::evaluate_forecasts(cv); metrics) {
-    const auto& m = metrics->aggregate;
-    lines.push_back(fmt::format(
-        "{:<9} (1 world): minSADE {:.3f}  minSFDE {:.3f}  actorMR {:.3f}  actorCR {:.3f} | focal "
-        "minFDE {:.3f} MR {:.3f}  (a short CPU demo run; train longer for real numbers)",
-        "const-vel", m.min_sade, m.min_sfde, m.actor_mr, m.actor_cr, m.min_fde, m.miss_rate));
-  }
+  const auto [base, base_c] = score(cv);
+  lines.push_back(metrics_line("constant velocity", base, base_c));
+  lines.push_back(fmt::format("({} val scenarios, K = 6 worlds; constant velocity: one world; "
+                              "predictions -> {})",
+                              recombined.num_scenarios, context.work_dir.string()));
+  // The verdict: SIMPL with marginal recombination (the paper's model (1)) against the baseline.
+  const auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+  const bool beats = recombined.min_sfde < base.min_sfde && recombined.min_sade < base.min_sade &&
+                     recombined.min_fde < base.min_fde;
+  context.verdict = {
+      fmt::format("SIMPL (recombined worlds) / constant velocity: minSFDE {:.2f}x, minSADE {:.2f}x, "
+                  "focal minFDE {:.2f}x",
+                  ratio(recombined.min_sfde, base.min_sfde), ratio(recombined.min_sade, base.min_sade),
+                  ratio(recombined.min_fde, base.min_fde)),
+      beats ? "the trained model beats constant velocity on all three"
+            : "the trained model does NOT beat constant velocity on all three (train longer: "
+              "--epochs, --scenarios)"};
   return lines;
 }
 #endif
@@ -241,11 +302,38 @@ std::vector<std::string> run_evaluate_stage(DemoContext& context) {
 #if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
 std::vector<std::string> run_render_stage(DemoContext& context) {
   if (context.recombined.empty()) throw CommandError("demo: no forecasts to draw");
-  // The val scene with the most scored actors: the most to look at.
-  const eval::Forecast* chosen = &context.recombined.front();
+  // The interaction scene (any val scene when there are no labels) whose worlds differ most:
+  // the mean over scored actors of the mean pairwise distance of the worlds' final positions.
+  auto val_index = av2::discover_dataset(context.data_dir / "val");
+  if (!val_index) throw CommandError("demo: " + val_index.error());
+  auto labels = eval::read_interaction_outcomes(*val_index);
+  if (!labels) throw CommandError("demo: " + labels.error());
+  const auto spread = [](const eval::Forecast& f) {
+    double sum = 0.0;
+    int pairs = 0;
+    const int last = f.num_steps - 1;
+    for (int a = 0; a < f.num_actors(); ++a) {
+      for (int i = 0; i < f.num_worlds; ++i) {
+        for (int j = i + 1; j < f.num_worlds; ++j) {
+          const auto p = f.trajectory(i, a), q = f.trajectory(j, a);
+          sum += std::hypot(p[2 * last] - q[2 * last], p[2 * last + 1] - q[2 * last + 1]);
+          ++pairs;
+        }
+      }
+    }
+    return pairs > 0 ? sum / pairs : 0.0;
+  };
+  const eval::Forecast* chosen = nullptr;
+  double best = -1.0;
   for (const auto& f : context.recombined) {
-    if (f.num_actors() > chosen->num_actors()) chosen = &f;
+    const bool labelled = labels->count(f.scenario_id) > 0;
+    const double value = spread(f) + (labelled ? 1e6 : 0.0);  // labelled scenes first
+    if (value > best) {
+      best = value;
+      chosen = &f;
+    }
   }
+  const bool labelled = labels->count(chosen->scenario_id) > 0;
   auto index = av2::discover_dataset(context.data_dir / "val" / chosen->scenario_id);
   if (!index) throw CommandError("demo: " + index.error());
   auto loaded = av2::load_scenario(index->scenarios.front());
@@ -259,8 +347,10 @@ std::vector<std::string> run_render_stage(DemoContext& context) {
   if (Status status = render::render_run_curves(curves, std::span(&*history, 1)); !status) {
     throw CommandError("demo: " + status.message());
   }
-  return {fmt::format("{} worlds of scenario {} ({} scored actors) -> {}", chosen->num_worlds,
-                      chosen->scenario_id, chosen->num_actors(), figure.string()),
+  return {fmt::format("{} worlds of {}scenario {} ({} scored actors; worlds' end points {:.1f} m "
+                      "apart on average) -> {}",
+                      chosen->num_worlds, labelled ? "interaction " : "", chosen->scenario_id,
+                      chosen->num_actors(), spread(*chosen), figure.string()),
           "training curves -> " + curves.string()};
 }
 #endif
@@ -300,7 +390,13 @@ int run_demo(const DemoOptions& options) {
   context.num_scenarios = parse_number_option<int64_t>("--scenarios", options.scenarios, 1, 100000);
   context.seed = parse_number_option<uint64_t>("--seed", options.seed, 0, UINT64_MAX);
   context.threads = parse_number_option<int>("--threads", options.threads, 1, 256);
-  context.epochs = parse_number_option<int64_t>("--epochs", options.epochs, 1, 1000);
+  if (!options.epochs.empty()) {
+    context.epochs = parse_number_option<int64_t>("--epochs", options.epochs, 1, 1000);
+  }
+  context.preset = options.preset;
+  if (auto preset = synth::preset_config(options.preset, context.seed); !preset) {
+    throw CommandError("demo: --preset: " + preset.error());
+  }
 
   // One demo per working folder: a second one is refused before it writes anything.
   auto lock = DirLock::acquire(context.work_dir, "demo folder");
@@ -320,6 +416,9 @@ int run_demo(const DemoOptions& options) {
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("demo finished in %.1f s; inspect the data with: jointpred inspect %s\n", total,
               context.data_dir.string().c_str());
+#ifdef JP_WITH_TORCH
+  for (const std::string& line : context.verdict) std::printf("%s\n", line.c_str());
+#endif
   return 0;
 }
 
@@ -335,11 +434,13 @@ Command add_demo_command(CLI::App& root) {
   command.app->add_option("--scenarios", options->scenarios, "synthetic scenarios to generate")
       ->capture_default_str();
   command.app->add_option("--seed", options->seed, "generator seed")->capture_default_str();
+  command.app->add_option("--preset", options->preset, "synth preset: interaction or default")
+      ->capture_default_str();
   command.app->add_option("--threads", options->threads, "threads of every stage: generation, preprocessing, torch + OpenBLAS in training and "
                           "prediction (default 1; see README, threads)")
       ->capture_default_str();
-  command.app->add_option("--epochs", options->epochs, "training epochs (torch builds)")
-      ->capture_default_str();
+  command.app->add_option("--epochs", options->epochs,
+                          "training epochs (torch builds; default: configs/demo.yaml's)");
   command.run = [options] { return run_demo(*options); };
   return command;
 }

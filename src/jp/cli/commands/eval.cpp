@@ -1,5 +1,6 @@
 // `jointpred eval --predictions FILE --data DIR [--json OUT]` or
-// `jointpred eval --checkpoint F --data DIR [--worlds auto|recombine|naive|scene] [--json OUT]`: the AV2
+// `jointpred eval --checkpoint F --data DIR [--worlds auto|recombine|naive|scene] [--json OUT]` or
+// `jointpred eval --baseline constant-velocity --data DIR`: the AV2
 // multi-world metrics (minSADE, minSFDE, actorMR, actorCR, brier-minSFDE) and the single-agent
 // metrics of the focal agent (minADE, minFDE, MR, brier-minFDE), scenario-averaged at K worlds,
 // as a table like the paper's Table I, and as JSON. Ground truth always comes from the scenario
@@ -19,6 +20,7 @@
 #include "jp/cli/command.h"
 #include "jp/core/file_util.h"
 #include "jp/core/log.h"
+#include "jp/eval/consistency.h"
 #include "jp/eval/forecast_json.h"
 #include "jp/eval/metrics.h"
 #include "jp/predict/predict_dataset.h"
@@ -33,6 +35,7 @@ struct EvalCliOptions {
   std::string checkpoint;
   std::string data;
   std::string json_out;
+  std::string baseline;  // constant-velocity: score the baseline instead of a model
   std::string worlds = "auto";
   int num_worlds = 6;
   uint64_t seed = 0;
@@ -172,13 +175,37 @@ nlohmann::ordered_json to_json(const eval::AggregateMetrics& m) {
 }
 
 int run_eval(const EvalCliOptions& cli) {
-  if (cli.predictions.empty() == cli.checkpoint.empty()) {
-    throw CommandError("eval: give exactly one of --predictions FILE and --checkpoint F");
+  if (int{!cli.predictions.empty()} + int{!cli.checkpoint.empty()} + int{!cli.baseline.empty()} != 1) {
+    throw CommandError(
+        "eval: give exactly one of --predictions FILE, --checkpoint F and --baseline constant-velocity");
   }
   std::vector<eval::Forecast> forecasts;
   std::string source;
   Coverage coverage;
-  if (!cli.predictions.empty()) {
+  if (!cli.baseline.empty()) {
+    if (cli.baseline != "constant-velocity") {
+      throw CommandError("eval: --baseline: unknown baseline '" + cli.baseline +
+                         "' (known: constant-velocity)");
+    }
+    auto index = av2::discover_dataset(cli.data);
+    if (!index) throw CommandError(index.error());
+    for (const auto& files : index->scenarios) {
+      ++coverage.given;
+      auto scenario = av2::load_scenario_file(files);
+      if (!scenario) {
+        if (cli.strict) throw CommandError(files.scenario_id + ": " + scenario.error() + " (--strict)");
+        coverage.broken.push_back({files.scenario_id, scenario.error()});
+        continue;
+      }
+      if (!scenario->has_future()) {
+        if (cli.strict) throw CommandError(files.scenario_id + ": no ground truth (test split) (--strict)");
+        ++coverage.without_truth;
+        continue;
+      }
+      forecasts.push_back(predict::constant_velocity_forecast(*scenario));
+    }
+    source = "constant velocity (1 world)";
+  } else if (!cli.predictions.empty()) {
     auto read = eval::read_forecasts_json(cli.predictions);
     if (!read) throw CommandError(read.error());
     forecasts = std::move(*read);
@@ -232,6 +259,20 @@ int run_eval(const EvalCliOptions& cli) {
   std::printf("  single-agent  minADE  %7.3f  minFDE  %7.3f  MR      %6.3f                 "
               "brier-minFDE  %7.3f\n",
               m.min_ade, m.min_fde, m.miss_rate, m.brier_min_fde);
+  // Scene consistency on the interaction scenes (those with an interaction_<id>.json label).
+  auto index = av2::discover_dataset(cli.data);
+  if (!index) throw CommandError(index.error());
+  auto labels = eval::read_interaction_outcomes(*index);
+  if (!labels) throw CommandError("eval: " + labels.error());
+  auto consistency = eval::evaluate_consistency(forecasts, result->scenarios, *labels);
+  if (!consistency) throw CommandError("eval: " + consistency.error());
+  const auto& c = *consistency;
+  if (c.num_scenarios > 0) {
+    std::printf("  consistency   %d interaction scenes: contradictory worlds %.3f  best world "
+                "follows the true outcome %.3f  some world does %.3f  both outcomes %.3f\n",
+                c.num_scenarios, c.contradictory_world_share, c.best_world_true_rate,
+                c.true_outcome_coverage, c.both_outcomes_share);
+  }
   const int64_t left_out = coverage.without_truth +
                            static_cast<int64_t>(coverage.broken.size() + coverage.unpredicted.size());
   std::printf("  covers %d of %ld scenarios", m.num_scenarios, static_cast<long>(coverage.given));
@@ -252,6 +293,12 @@ int run_eval(const EvalCliOptions& cli) {
     out["source"] = source;
     out["num_worlds"] = k;
     out["aggregate"] = to_json(m);
+    out["consistency"] = {{"interaction_scenarios", c.num_scenarios},
+                          {"worlds", c.num_worlds},
+                          {"contradictory_world_share", c.contradictory_world_share},
+                          {"best_world_true_outcome", c.best_world_true_rate},
+                          {"true_outcome_coverage", c.true_outcome_coverage},
+                          {"both_outcomes_share", c.both_outcomes_share}};
     nlohmann::ordered_json skipped = nlohmann::ordered_json::array();
     for (const auto* list : {&coverage.broken, &coverage.unpredicted}) {
       for (const auto& skip : *list) {
@@ -297,6 +344,9 @@ Command add_eval_command(CLI::App& root) {
   app->add_option("--checkpoint", o->checkpoint, "predict with this checkpoint first");
   app->add_option("--data", o->data, "AV2 data with futures (ground truth)")->required();
   app->add_option("--json", o->json_out, "write the metrics as JSON here");
+  app->add_option("--baseline", o->baseline,
+                  "score a baseline instead of a model: constant-velocity (each scored actor "
+                  "extrapolated from its last observed state, one world)");
   app->add_option("--worlds", o->worlds,
                   "with --checkpoint: auto (the model's training), recombine, naive or scene");
   app->add_option("--seed", o->seed, "with --checkpoint: latent sampling seed (CVAE)");

@@ -1,5 +1,5 @@
 // `jointpred experiment --models m1,m2,... --data DIR --out DIR [--configs DIR] [--overlay FILE]
-// [--set key=value ...]`: trains (or loads) each model, evaluates it on the validation split and
+// [--set key=value ...] [--warm-start MODEL] [--second-seed MODEL]`: trains (or loads) each model, evaluates it on the validation split and
 // times it, and writes the paper's Tables I and II (experiment/experiment.h).
 #include <cstdio>
 #include <memory>
@@ -27,6 +27,8 @@ struct ExperimentCliOptions {
   int sample_repeats = 3;
   int64_t timing_scenes = 0;
   int timing_repeats = 3;
+  std::string warm_start;
+  std::string second_seed;
 };
 
 std::vector<std::string> split_list(const std::string& text) {
@@ -57,6 +59,8 @@ int run_experiment_command(const ExperimentCliOptions& cli) {
   options.sample_repeats = cli.sample_repeats;
   options.max_timing_scenes = cli.timing_scenes;
   options.timing_repeats = cli.timing_repeats;
+  options.warm_start_from = cli.warm_start;
+  options.second_seed_model = cli.second_seed;
   install_interrupt_handler();  // Ctrl-C stops the current training between steps
   auto result = experiment::run_experiment(options);
   if (!result) throw run_error(result.error());
@@ -88,6 +92,11 @@ Command add_experiment_command(CLI::App& root) {
       ->check(CLI::Range(1, 100));
   app->add_option("--timing-scenes", o->timing_scenes, "validation scenes timed (0: all)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--warm-start", o->warm_start,
+                  "MODEL: the models listed after it start from its last.ckpt (the tensors whose "
+                  "name and shape match; fresh optimizer and schedule)");
+  app->add_option("--second-seed", o->second_seed,
+                  "MODEL: train it again with run.seed + 1 (runs/MODEL_seed2) and add its row");
   app->add_option("--timing-repeats", o->timing_repeats, "timed runs per scene (median)")
       ->check(CLI::Range(1, 100));
   return {app, [o] { return run_experiment_command(*o); }};

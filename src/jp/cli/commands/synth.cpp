@@ -1,4 +1,5 @@
-// `jointpred synth --out DIR --scenarios N --seed S [--splits ...] [--layouts ...] [--threads N]`:
+// `jointpred synth --out DIR --scenarios N --seed S [--preset default|interaction] [--splits ...]
+// [--layouts ...] [--threads N]`:
 // writes a synthetic data set in the AV2 layout (train/<id>/scenario_<id>.parquet and
 // log_map_archive_<id>.json, val/, test/ without future rows). The same seed gives the same
 // bytes whatever the thread count. Ends with one summary line on stdout.
@@ -40,7 +41,8 @@ struct SynthOptions {
   std::string scenarios = "100";
   std::string seed = "1";
   std::string splits = "train=0.8,val=0.1,test=0.1";
-  std::string layouts = "intersection,t_junction,merge,straight";
+  std::string preset = "default";
+  std::string layouts;  // empty: the preset's layouts
   std::string threads = "1";
   bool quiet = false;
 };
@@ -50,15 +52,21 @@ int run_synth(const SynthOptions& options) {
   synth::DatasetConfig config;
   config.out_dir = options.out;
   config.num_scenarios = parse_count_option("--scenarios", options.scenarios, 1, 10'000'000);
-  config.generator.seed = parse_seed_option(options.seed);
+  const uint64_t seed = parse_seed_option(options.seed);
+  auto generator = synth::preset_config(options.preset, seed);
+  if (!generator) throw CommandError("synth: " + generator.error());
+  config.generator = std::move(*generator);
   config.threads = static_cast<int>(parse_count_option("--threads", options.threads, 1, 256));
   config.show_progress = !options.quiet;
   auto splits = synth::parse_split_fractions(options.splits);
   if (!splits) throw CommandError(splits.error());
   config.splits = *splits;
-  auto layouts = synth::parse_layout_list(options.layouts);
-  if (!layouts) throw CommandError(layouts.error());
-  config.generator.layouts = std::move(*layouts);
+  if (!options.layouts.empty()) {
+    auto layouts = synth::parse_layout_list(options.layouts);
+    if (!layouts) throw CommandError(layouts.error());
+    config.generator.layouts = std::move(*layouts);
+  }
+  if (Status status = config.validate(); !status) throw CommandError("synth: " + status.message());
 
   const auto summary = synth::write_dataset(config);
   if (!summary) throw CommandError(summary.error());
@@ -82,9 +90,13 @@ Command add_synth_command(CLI::App& root) {
   command.app->add_option("--splits", options->splits, "shares of the splits, summing to 1")
       ->capture_default_str();
   command.app
-      ->add_option("--layouts", options->layouts,
-                   "road layouts to draw from: intersection, t_junction, merge, straight")
+      ->add_option("--preset", options->preset,
+                   "default (every layout) or interaction (interaction benchmark: intersection, "
+                   "t_junction; interaction_<id>.json labels in train/ and val/)")
       ->capture_default_str();
+  command.app->add_option("--layouts", options->layouts,
+                          "road layouts to draw from: intersection, t_junction, merge, straight "
+                          "(default: the preset's)");
   command.app
       ->add_option("--threads", options->threads,
                    "generation threads (output does not depend on it)")
