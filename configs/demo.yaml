@@ -1,7 +1,7 @@
 # The recipe of `jointpred demo` (embedded in the binary): a small SIMPL that learns within about
-# two minutes on one core of a 2-core machine, on the demo's 320 training scenes of the
+# two and a half minutes on one core of a 2-core machine, on the demo's 320 training scenes of the
 # interaction benchmark. What differs from the paper's SIMPL and why (measured; docs/models.md,
-# "The demo's recipe"):
+# "The demo's recipe", has the runs):
 # - D = 32, one SFT layer, and an ActorNet of two FPN scales (widths 32, 64 instead of up to 256):
 #   at D = 32 the SFT layers and the four-scale ActorNet are most of the step time (one layer:
 #   13.8 scenes/s against 8.6 with two);
@@ -9,9 +9,9 @@
 # - the classification on every actor (loss.cls_th_m: 1000 m instead of 2 m): with the reference's
 #   2 m, a short run classifies only the actors it already predicts within 2 m, the slow ones, and
 #   the classifier learns to favour the slow mode: the most probable world of a moving actor
-#   becomes its worst (recombined focal minFDE 15-18 m against 9.5 m here);
+#   becomes its worst (recombined focal minFDE 15-18 m against 8.5-9 m with this setting);
 # - Adam at 4.5e-3 after a short warm-up (polyline schedule), gradients clipped at norm 5, then
-#   down to 2e-4 at epoch 5: SIMPL's outputs are metres with no output scaling, and at 1e-3 five
+#   down to 2e-4 at epoch 7: SIMPL's outputs are metres with no output scaling, and at 1e-3 a few
 #   epochs only begin to learn; at 6e-3 the mode classifier collapses.
 model:
   kind: simpl
@@ -26,13 +26,13 @@ loss:
   cls_th_m: 1000.0
 optim:
   schedule: polyline
-  polyline_epochs: [0, 0.3, 3, 5]
+  polyline_epochs: [0, 0.3, 4, 7]
   polyline_values: [1.0e-3, 4.5e-3, 4.5e-3, 2.0e-4]
   grad_clip_norm: 5.0
 data:
   augment: true
 run:
-  epochs: 5
+  epochs: 7
   batch_size: 4
   val_batch_size: 16
   seed: 42

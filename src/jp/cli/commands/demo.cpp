@@ -22,6 +22,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "jp/av2/dataset.h"
@@ -55,7 +56,7 @@ struct DemoOptions {
   std::string scenarios = "400";    // synthetic scenarios over train / val / test
   std::string seed = "1";
   std::string preset = "interaction";  // synth preset
-  std::string threads = "1";
+  std::string threads;              // empty: 1 for torch, one worker per core for synth / preprocess
   std::string epochs;               // training epochs (torch builds); empty: configs/demo.yaml's
 };
 
@@ -66,7 +67,8 @@ struct DemoContext {
   int64_t num_scenarios = 400;
   uint64_t seed = 1;
   std::string preset = "interaction";
-  int threads = 1;
+  int threads = 1;       // torch + OpenBLAS threads (training, prediction)
+  int job_threads = 1;   // workers of the whole-scenario jobs (generation, preprocessing)
   synth::DatasetSummary synth_summary;  // filled by the synth stage
   int64_t epochs = 0;                   // training epochs (torch builds); 0: the config's
   std::filesystem::path run_dir;        // <work_dir>/run, filled by the train stage
@@ -90,7 +92,7 @@ std::vector<std::string> run_synth_stage(DemoContext& context) {
   auto generator = synth::preset_config(context.preset, context.seed);
   if (!generator) throw CommandError("demo: --preset: " + generator.error());
   config.generator = std::move(*generator);
-  config.threads = context.threads;
+  config.threads = context.job_threads;
   config.show_progress = false;
   // The demo's own data set of an earlier demo with other settings is replaced; anything else in
   // DIR/data is refused by write_dataset, untouched.
@@ -193,7 +195,7 @@ std::vector<std::string> run_train_stage(DemoContext& context) {
   const auto data_root = context.data_dir;
   data::CacheBuildOptions cache_options;
   cache_options.show_progress = false;
-  cache_options.threads = context.threads;
+  cache_options.threads = context.job_threads;
   train::Trainer::Data data;
   for (const char* split : {"train", "val"}) {
     auto index = av2::discover_dataset(data_root / split);
@@ -214,8 +216,9 @@ std::vector<std::string> run_train_stage(DemoContext& context) {
   double seconds = 0.0;
   for (const auto& r : summary->history) seconds += r.train_seconds;
   return {
-      fmt::format("SIMPL D={}, {} SFT layers, K={}, {} epochs on {} scenes in {:.0f} s -> {}",
-                  config.model.d_embed, config.model.n_scene_layer, config.model.num_modes,
+      fmt::format("SIMPL D={}, {} SFT layer{}, K={}, {} epochs on {} scenes in {:.0f} s -> {}",
+                  config.model.d_embed, config.model.n_scene_layer,
+                  config.model.n_scene_layer == 1 ? "" : "s", config.model.num_modes,
                   config.run.epochs, last.train_scenes, seconds, context.run_dir.string()),
       fmt::format("train loss {:.3f} -> {:.3f}; val brier-minFDE6 {:.3f} -> {:.3f}",
                   first.train_loss, last.train_loss, first.val.brier_fde_k, last.val.brier_fde_k),
@@ -389,7 +392,16 @@ int run_demo(const DemoOptions& options) {
   context.data_dir = context.work_dir / "data";
   context.num_scenarios = parse_number_option<int64_t>("--scenarios", options.scenarios, 1, 100000);
   context.seed = parse_number_option<uint64_t>("--seed", options.seed, 0, UINT64_MAX);
-  context.threads = parse_number_option<int>("--threads", options.threads, 1, 256);
+  if (options.threads.empty()) {
+    // torch's OpenMP and OpenBLAS spin at their barriers and collapse on a busy machine: one
+    // thread. Generation and preprocessing are whole-scenario jobs that do not spin: a worker
+    // per core, as `preprocess` does by default.
+    context.threads = 1;
+    context.job_threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u));
+  } else {
+    context.threads = parse_number_option<int>("--threads", options.threads, 1, 256);
+    context.job_threads = context.threads;
+  }
   if (!options.epochs.empty()) {
     context.epochs = parse_number_option<int64_t>("--epochs", options.epochs, 1, 1000);
   }
@@ -437,8 +449,8 @@ Command add_demo_command(CLI::App& root) {
   command.app->add_option("--preset", options->preset, "synth preset: interaction or default")
       ->capture_default_str();
   command.app->add_option("--threads", options->threads, "threads of every stage: generation, preprocessing, torch + OpenBLAS in training and "
-                          "prediction (default 1; see README, threads)")
-      ->capture_default_str();
+                          "prediction (default: 1 for torch, one worker per core for generation and "
+                          "preprocessing; see README, threads)");
   command.app->add_option("--epochs", options->epochs,
                           "training epochs (torch builds; default: configs/demo.yaml's)");
   command.run = [options] { return run_demo(*options); };
