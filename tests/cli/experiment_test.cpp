@@ -3,6 +3,8 @@
 // finished runs, and the errors of bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -102,7 +104,34 @@ TEST(Experiment, WarmStartSecondSeedAndConsistencyColumns) {
   ASSERT_EQ(j["table_two"].size(), 2u);  // the seed repeat is not timed again
   EXPECT_GT(j["table_one"][1]["interaction_scenarios"].get<int>(), 0);
   const std::string md = read(dir / "out" / "tables.md");
-  EXPECT_NE(md.find("contradictory worlds"), std::string::npos) << md;
+  for (const char* part : {"contradictory worlds", "world spread [m]", "## Training",
+                           "| marginal_recombination_seed2 | trained | 1 |"}) {
+    EXPECT_NE(md.find(part), std::string::npos) << part << "\n" << md;
+  }
+  // Every Markdown table's separator has as many cells as its header (else it does not render).
+  std::istringstream lines(md);
+  std::string line, previous;
+  int tables = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("|---", 0) == 0) {
+      ++tables;
+      EXPECT_EQ(std::count(line.begin(), line.end(), '|'),
+                std::count(previous.begin(), previous.end(), '|')) << previous << "\n" << line;
+    }
+    previous = line;
+  }
+  EXPECT_EQ(tables, 3) << md;  // Table I, training, Table II
+  // Six recombined worlds of six marginal modes are apart; the spread is in the JSON too.
+  EXPECT_GT(j["table_one"][1]["world_spread_m"]["mean"].get<double>(), 0.0);
+  EXPECT_EQ(j["table_one"][0]["world_spread_m"]["mean"].get<double>(), 0.0);  // one CV world
+#ifdef JP_TEST_WITH_RENDER
+  // Each run's worlds on the same interaction scene, and the training curves of all runs.
+  for (const char* figure : {"worlds_marginal_recombination.png", "worlds_joint_loss.png",
+                             "worlds_marginal_recombination_seed2.png", "training_curves.png"}) {
+    EXPECT_GT(std::filesystem::file_size(dir / "out" / "figures" / figure), 1000u) << figure;
+  }
+  EXPECT_NE(first.out.find("worlds of scenario"), std::string::npos) << first.out;
+#endif
   const std::string joint = read(dir / "out" / "runs" / "joint_loss" / "config.yaml");
   EXPECT_NE(joint.find("runs/marginal_recombination/last.ckpt"), std::string::npos) << joint;
   EXPECT_NE(joint.find("partial: true"), std::string::npos) << joint;
@@ -118,6 +147,26 @@ TEST(Experiment, WarmStartSecondSeedAndConsistencyColumns) {
                        " --out " + (dir / "o2").string() + " --warm-start multi_mlp" + kTiny);
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.err.find("--warm-start multi_mlp"), std::string::npos) << bad.err;
+}
+
+// --configs names an embedded folder too: the study's configurations are found from anywhere,
+// and a name that is neither a folder nor embedded is one line naming it.
+TEST(Experiment, EmbeddedConfigurationFolder) {
+  const auto dir = jp::testing::make_temp_dir("jp-experiment-embedded");
+  const auto synth = run("synth --preset interaction --out " + (dir / "data").string() +
+                         " --scenarios 8 --seed 3 --splits train=0.5,val=0.5 --quiet");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const auto study = run("experiment --models anchor_transformer --configs study --data " +
+                         (dir / "data").string() + " --out " + (dir / "out").string() + kTiny);
+  ASSERT_EQ(study.exit_code, 0) << study.err;
+  const std::string config = read(dir / "out" / "runs" / "anchor_transformer" / "config.yaml");
+  EXPECT_NE(config.find("decoder: anchor"), std::string::npos) << config;
+  EXPECT_NE(config.find("n_fpn_scale: 2"), std::string::npos) << config;  // configs/study/
+  const auto missing = run("experiment --models joint_loss --configs nowhere --data " +
+                           (dir / "data").string() + " --out " + (dir / "o").string());
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.err.find("--configs nowhere"), std::string::npos) << missing.err;
+  EXPECT_EQ(jp::testing::count_lines(missing.err), 1) << missing.err;
 }
 
 TEST(Experiment, BadInputIsAOneLineError) {

@@ -470,7 +470,7 @@ TEST_F(Workflows, PaperConfigurationsAreFoundFromAnyFolder) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto stored = jp::read_file_text(elsewhere / "run" / "config.yaml").value();
   EXPECT_NE(stored.find("decoder: multi_mlp"), std::string::npos);
-  const auto exp = run_in(elsewhere, "experiment --models anchor_transformer --overlay study/cpu "
+  const auto exp = run_in(elsewhere, "experiment --models anchor_transformer --configs study "
                                      "--data " + data() + " --out " + (elsewhere / "exp").string() +
                                      " --timing-scenes 2");
   EXPECT_EQ(exp.exit_code, 1);

@@ -150,5 +150,26 @@ TEST(Consistency, BadLabelsAreErrors) {
   EXPECT_FALSE(evaluate_consistency(f, label(0), -1));
 }
 
+// world_spread: the mean over actors of the mean pairwise distance of the worlds' end points.
+TEST(WorldSpread, MeanPairwiseFinalDistanceOverActors) {
+  Forecast f = make_forecast("scene", {"focal", "a"}, 3);
+  const int last = kT - 1;
+  // focal: end points (0, 0), (3, 4), (6, 8): pairs 5, 10, 5 -> mean 20/3; actor a: all at (1, 1).
+  for (int k = 0; k < 3; ++k) {
+    f.trajectory(k, 0)[2 * last] = 3.0 * k;
+    f.trajectory(k, 0)[2 * last + 1] = 4.0 * k;
+    f.trajectory(k, 1)[2 * last] = 1.0;
+    f.trajectory(k, 1)[2 * last + 1] = 1.0;
+    f.trajectory(k, 1)[0] = 50.0 * k;  // earlier steps do not count
+  }
+  EXPECT_NEAR(world_spread(f), (20.0 / 3.0 + 0.0) / 2.0, 1e-12);
+  // One world, or no actor: 0.
+  EXPECT_EQ(world_spread(make_forecast("one", {"focal"}, 1)), 0.0);
+  EXPECT_EQ(world_spread(make_forecast("none", {}, 6)), 0.0);
+  // Identical worlds (a collapsed generative model): 0.
+  Forecast same = crossing(4);
+  EXPECT_EQ(world_spread(same), 0.0);
+}
+
 }  // namespace
 }  // namespace jp::eval

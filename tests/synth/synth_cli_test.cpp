@@ -134,7 +134,7 @@ TEST(SynthCli, AFolderHoldingAnotherDataSetIsRefused) {
   const std::string out = " --out " + (root / "a").string();
   ASSERT_EQ(run("synth" + out + " --scenarios 6 --seed 3 --quiet").status, 0);
   const auto before = read_tree(root / "a");
-  for (const std::string args : {"synth" + out + " --scenarios 4 --seed 3 --quiet",
+  for (const std::string& args : {"synth" + out + " --scenarios 4 --seed 3 --quiet",
                                  "synth" + out + " --scenarios 6 --seed 3 --preset interaction"}) {
     SCOPED_TRACE(args);
     const Result r = run(args);

@@ -1,6 +1,7 @@
 #include "jp/eval/forecast.h"
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <unordered_set>
 #include <utility>
@@ -144,6 +145,24 @@ Status validate(const Forecast& forecast, const ForecastChecks& checks) {
     }
   }
   return Status::ok();
+}
+
+double world_spread(const Forecast& forecast) {
+  if (forecast.num_worlds < 2 || forecast.num_actors() == 0 || forecast.num_steps < 1) return 0.0;
+  const int last = forecast.num_steps - 1;
+  double sum = 0.0;
+  int64_t pairs = 0;
+  for (int a = 0; a < forecast.num_actors(); ++a) {
+    for (int i = 0; i < forecast.num_worlds; ++i) {
+      const auto p = forecast.trajectory(i, a);
+      for (int j = i + 1; j < forecast.num_worlds; ++j) {
+        const auto q = forecast.trajectory(j, a);
+        sum += std::hypot(p[2 * last] - q[2 * last], p[2 * last + 1] - q[2 * last + 1]);
+        ++pairs;
+      }
+    }
+  }
+  return sum / static_cast<double>(pairs);
 }
 
 }  // namespace jp::eval

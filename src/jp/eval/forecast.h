@@ -64,6 +64,11 @@ Status validate(const Forecast& forecast, const ForecastChecks& checks = {});
 // recombined worlds may repeat a focal mode.
 std::vector<av2::ScenarioSubmission> to_submission(std::span<const Forecast> forecasts);
 
+// How far a forecast's worlds are apart: the mean over its actors of the mean distance between
+// the final positions of every pair of worlds, m (0 for K = 1 or no actors). A generative model
+// whose K samples collapse onto one world has a spread near 0.
+double world_spread(const Forecast& forecast);
+
 // True when |1 - sum| <= 1e-8 + 1e-5 * |sum| (numpy.isclose(1, sum)).
 bool probabilities_sum_to_one(std::span<const double> probs);
 

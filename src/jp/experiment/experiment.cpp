@@ -23,6 +23,7 @@
 #include "jp/predict/predictor.h"
 #include "jp/scene/simpl_scene.h"
 #include "jp/train/checkpoint.h"
+#include "jp/train/embedded_configs.h"
 #include "jp/train/trainer.h"
 #include "jp/train/warm_start.h"
 
@@ -116,7 +117,7 @@ using Labels = std::map<std::string, eval::InteractionOutcome>;
 
 // Table I metrics of one evaluation (one sampling seed) appended to the per-seed lists.
 struct RowSamples {
-  std::vector<double> sfde, sade, amr, acr, fde, ade, mr, contradictory, best_true, both;
+  std::vector<double> sfde, sade, amr, acr, fde, ade, mr, contradictory, best_true, both, spread;
   int scenarios = 0;
   int interaction_scenarios = 0;
 };
@@ -132,6 +133,9 @@ Status add_samples(std::span<const eval::Forecast> forecasts, const Labels& labe
   out->ade.push_back(a.min_ade);
   out->mr.push_back(a.miss_rate);
   out->scenarios = a.num_scenarios;
+  double spread = 0.0;
+  for (const auto& f : forecasts) spread += eval::world_spread(f);
+  out->spread.push_back(forecasts.empty() ? 0.0 : spread / static_cast<double>(forecasts.size()));
   JP_ASSIGN_OR_RETURN(auto c, eval::evaluate_consistency(forecasts, metrics.scenarios, labels));
   out->interaction_scenarios = c.num_scenarios;
   if (c.num_scenarios > 0) {
@@ -153,14 +157,20 @@ void fill_row(const RowSamples& s, TableOneRow* row) {
   row->contradictory = stat_of(s.contradictory);
   row->best_world_true = stat_of(s.best_true);
   row->both_outcomes = stat_of(s.both);
+  row->world_spread = stat_of(s.spread);
   row->num_scenarios = s.scenarios;
   row->interaction_scenarios = s.interaction_scenarios;
 }
 
-Expected<std::vector<TableOneRow>> evaluate_model(const std::string& name, const fs::path& ckpt,
-                                                  const fs::path& val_data, bool generative,
-                                                  const Labels& labels,
-                                                  const ExperimentOptions& options) {
+struct ModelEvaluation {
+  std::vector<TableOneRow> rows;
+  std::vector<eval::Forecast> first;  // the forecasts of the first evaluation (seed 0, variant a)
+};
+
+Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path& ckpt,
+                                         const fs::path& val_data, bool generative,
+                                         const Labels& labels, const ExperimentOptions& options) {
+  ModelEvaluation evaluation;
   const PaperModel* paper = find_paper_model(name);
   std::vector<std::optional<bool>> variants = {std::nullopt};
   if (generative) variants = {false, true};
@@ -187,11 +197,26 @@ Expected<std::vector<TableOneRow>> evaluate_model(const std::string& name, const
       p.show_progress = false;
       JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(p));
       JP_RETURN_IF_ERROR(add_samples(predicted.forecasts, labels, &samples));
+      if (evaluation.first.empty()) evaluation.first = std::move(predicted.forecasts);
     }
     fill_row(samples, &row);
-    rows.push_back(std::move(row));
+    evaluation.rows.push_back(std::move(row));
   }
-  return rows;
+  return evaluation;
+}
+
+// The figure scene: the labelled scene (any scene when none is) whose worlds are furthest apart.
+std::string pick_figure_scene(std::span<const eval::Forecast> forecasts, const Labels& labels) {
+  std::string best_id;
+  double best = -1.0;
+  for (const auto& f : forecasts) {
+    const double value = eval::world_spread(f) + (labels.count(f.scenario_id) > 0 ? 1e9 : 0.0);
+    if (value > best) {
+      best = value;
+      best_id = f.scenario_id;
+    }
+  }
+  return best_id;
 }
 
 struct TimingScene {
@@ -299,7 +324,8 @@ Status write_results(const ExperimentResult& result, const ExperimentOptions& op
                               {"interaction_scenarios", r.interaction_scenarios},
                               {"contradictory_world_share", stat_json(r.contradictory)},
                               {"best_world_true_outcome", stat_json(r.best_world_true)},
-                              {"both_outcomes_share", stat_json(r.both_outcomes)}});
+                              {"both_outcomes_share", stat_json(r.both_outcomes)},
+                              {"world_spread_m", stat_json(r.world_spread)}});
   }
   for (const auto& r : result.table_two) {
     j["table_two"].push_back({{"model", r.model},
@@ -343,14 +369,18 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
                                        [](const TableOneRow& r) { return r.interaction_scenarios > 0; });
   md += "| Model | minSFDE (K=" + k + ") | minSADE (K=" + k + ") | actorMR (K=" + k +
         ") | actorCR (K=" + k + ") | focal minFDE (K=" + k + ")";
+  md += " | world spread [m]";
   if (consistency) md += " | contradictory worlds | best world's outcome right | both outcomes";
-  md += " | scenarios |\n|---|---|---|---|---|---|";
-  if (consistency) md += "---|---|---|";
-  md += "\n";
+  md += " | scenarios |\n";
+  const int columns = static_cast<int>(std::count(md.begin() + static_cast<std::ptrdiff_t>(
+                                                      md.rfind("| Model")), md.end(), '|')) - 1;
+  for (int c = 0; c < columns; ++c) md += "|---";
+  md += "|\n";
   for (const auto& r : result.table_one) {
     md += "| " + r.row + (r.generative ? " †" : "") + " | " + format_stat(r.min_sfde, 3) + " | " +
           format_stat(r.min_sade, 3) + " | " + format_stat(r.actor_mr, 3) + " | " +
-          format_stat(r.actor_cr, 4) + " | " + format_stat(r.min_fde, 3) + " | ";
+          format_stat(r.actor_cr, 4) + " | " + format_stat(r.min_fde, 3) + " | " +
+          format_stat(r.world_spread, 2) + " | ";
     if (consistency) {
       md += format_stat(r.contradictory, 3) + " | " + format_stat(r.best_world_true, 3) + " | " +
             format_stat(r.both_outcomes, 3) + " | ";
@@ -365,7 +395,20 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
           "actors of the interaction claim the conflict point at once, the share of scenes whose "
           "best world follows the true order, and the share whose worlds hold both orders.\n";
   }
+  md += "\nWorld spread: the mean distance between the final positions of two worlds, over the "
+        "scored actors and the scenes (0 for one world).\n";
   md += "\n† generative: mean ± standard deviation over the sampling seeds.\n\n";
+  md += "## Training\n\n| Run | status | epochs | training time [s] | final training loss |\n"
+        "|---|---|---|---|---|\n";
+  for (const auto& r : result.runs) {
+    char buf[128];
+    std::snprintf(buf, sizeof(buf), "| %s | %s | %lld | %.0f | %.4f |\n", r.model.c_str(),
+                  r.status.c_str(), static_cast<long long>(r.epochs), r.train_seconds,
+                  r.final_train_loss);
+    md += buf;
+  }
+  md += "\nTraining time: the trainer's seconds in its epochs (validation excluded), as recorded in "
+        "each run's metrics.jsonl; a loaded run reports the time of the call that trained it.\n\n";
   md += "## Table II: inference time per scene (CPU)\n\n";
   md += "| Model | Inference time [ms] | γ0 [ms] | γa [ms/actor] | γl [ms/lane] | R² | scenes |\n"
         "|---|---|---|---|---|---|---|\n";
@@ -392,12 +435,22 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   for (const auto& name : options.models) {
     // An explicit folder must hold the file; by default the paper configurations are the ones
     // embedded in the binary (train/embedded_configs.h), found from any working directory.
+    // --configs names a folder on disk or an embedded one (e.g. "study", configs/study/).
     std::string file = "paper/" + name;
     if (!options.config_dir.empty()) {
-      file = (options.config_dir / (name + ".yaml")).string();
       std::error_code ec;
-      if (!fs::is_regular_file(file, ec)) {
-        return Error("experiment: model '" + name + "': no configuration " + file);
+      if (fs::is_directory(options.config_dir, ec)) {
+        file = (options.config_dir / (name + ".yaml")).string();
+        if (!fs::is_regular_file(file, ec)) {
+          return Error("experiment: model '" + name + "': no configuration " + file);
+        }
+      } else {
+        file = (options.config_dir / name).generic_string();
+        if (auto found = train::resolve_config(file); !found) {
+          return Error("experiment: model '" + name + "': --configs " +
+                       options.config_dir.string() + " is neither a folder nor an embedded one "
+                       "holding " + name + " (" + found.error() + ")");
+        }
       }
     }
     std::vector<std::string> files = {file};
@@ -495,9 +548,17 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     const fs::path ckpt = run_dir / train::kLastCheckpointName;
     const bool generative = config.model.kind == "cvae";
     log::info("experiment: {}: evaluating on {}", name, val_data.string());
-    JP_ASSIGN_OR_RETURN(auto rows,
+    JP_ASSIGN_OR_RETURN(auto evaluation,
                         evaluate_model(job.model, ckpt, val_data, generative, labels, options));
-    for (auto& r : rows) {
+    if (result.figure_scenario_id.empty()) {
+      result.figure_scenario_id = pick_figure_scene(evaluation.first, labels);
+    }
+    for (auto& f : evaluation.first) {
+      if (f.scenario_id != result.figure_scenario_id) continue;
+      result.figures.push_back({name, evaluation.rows.front().row + job.row_suffix, std::move(f)});
+      break;
+    }
+    for (auto& r : evaluation.rows) {
       r.model = name;
       r.row += job.row_suffix;
       result.table_one.push_back(std::move(r));

@@ -3,8 +3,9 @@
 // scene and fit T = g0 + ga N_a + gl N_l (Table II), and write both tables as Markdown and JSON.
 //
 // Model names are configurations: by default the six paper models of configs/paper/ embedded in
-// the binary (train/embedded_configs.h; found from any folder), or files `<config_dir>/<name>.yaml`;
-// an overlay (a file, or an embedded name such as study/cpu) and --set overrides apply on top of
+// the binary (train/embedded_configs.h; found from any folder), or `<config_dir>/<name>.yaml` (a
+// folder on disk, or an embedded one such as study, configs/study/);
+// an overlay (a file, or an embedded name) and --set overrides apply on top of
 // each. The results folder is locked (one experiment writes it at a time). Runs live in <out>/runs/<name>; a finished run is
 // loaded instead of retrained, an unfinished one resumed (its stored configuration must equal the
 // requested one). Evaluation uses each run's last checkpoint (the validation split also selects
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "jp/core/status.h"
+#include "jp/eval/forecast.h"
 #include "jp/eval/metrics.h"
 #include "jp/eval/timing_fit.h"
 
@@ -69,6 +71,9 @@ struct TableOneRow {
   // Scene consistency on the labelled interaction scenes (eval/consistency.h); 0 scenes: none.
   Stat contradictory, best_world_true, both_outcomes;
   int interaction_scenarios = 0;
+  // Mean over scenes of eval::world_spread: how far the K worlds are apart (m); near 0 for a
+  // generative model whose samples collapsed onto one world.
+  Stat world_spread;
 };
 
 struct TableTwoRow {
@@ -86,8 +91,20 @@ struct ModelRun {
   double final_train_loss = 0;
 };
 
+// The worlds of one model on the figure scene (the first evaluation: seed 0, variant a).
+struct FigureForecast {
+  std::string model;  // run name
+  std::string row;    // Table I label
+  eval::Forecast forecast;
+};
+
 struct ExperimentResult {
   std::vector<ModelRun> runs;
+  // One labelled interaction scene of the validation split (any scene when none is labelled),
+  // the same for every model: the one whose worlds are furthest apart (eval::world_spread) in the
+  // first model's predictions. The CLI draws each model's worlds on it (render builds).
+  std::string figure_scenario_id;
+  std::vector<FigureForecast> figures;
   std::vector<TableOneRow> table_one;
   std::vector<TableTwoRow> table_two;
   std::filesystem::path markdown;  // <out>/tables.md

@@ -1,6 +1,6 @@
 // The project's configurations (configs/**/*.yaml), embedded in the binary at build time
 // (cmake/EmbedConfigs.cmake): `experiment` without --configs, `train --config paper/joint_loss`
-// and `--overlay study/cpu` work from any folder, from a build tree or an installed binary.
+// and `experiment --configs study` work from any folder, from a build tree or an installed binary.
 //
 // resolve_config(name) reads a file when `name` is an existing path; otherwise it looks the name
 // up among the embedded configurations, with or without a leading "configs/" and the ".yaml"

@@ -311,26 +311,11 @@ std::vector<std::string> run_render_stage(DemoContext& context) {
   if (!val_index) throw CommandError("demo: " + val_index.error());
   auto labels = eval::read_interaction_outcomes(*val_index);
   if (!labels) throw CommandError("demo: " + labels.error());
-  const auto spread = [](const eval::Forecast& f) {
-    double sum = 0.0;
-    int pairs = 0;
-    const int last = f.num_steps - 1;
-    for (int a = 0; a < f.num_actors(); ++a) {
-      for (int i = 0; i < f.num_worlds; ++i) {
-        for (int j = i + 1; j < f.num_worlds; ++j) {
-          const auto p = f.trajectory(i, a), q = f.trajectory(j, a);
-          sum += std::hypot(p[2 * last] - q[2 * last], p[2 * last + 1] - q[2 * last + 1]);
-          ++pairs;
-        }
-      }
-    }
-    return pairs > 0 ? sum / pairs : 0.0;
-  };
   const eval::Forecast* chosen = nullptr;
   double best = -1.0;
   for (const auto& f : context.recombined) {
     const bool labelled = labels->count(f.scenario_id) > 0;
-    const double value = spread(f) + (labelled ? 1e6 : 0.0);  // labelled scenes first
+    const double value = eval::world_spread(f) + (labelled ? 1e6 : 0.0);  // labelled scenes first
     if (value > best) {
       best = value;
       chosen = &f;
@@ -353,7 +338,7 @@ std::vector<std::string> run_render_stage(DemoContext& context) {
   return {fmt::format("{} worlds of {}scenario {} ({} scored actors; worlds' end points {:.1f} m "
                       "apart on average) -> {}",
                       chosen->num_worlds, labelled ? "interaction " : "", chosen->scenario_id,
-                      chosen->num_actors(), spread(*chosen), figure.string()),
+                      chosen->num_actors(), eval::world_spread(*chosen), figure.string()),
           "training curves -> " + curves.string()};
 }
 #endif

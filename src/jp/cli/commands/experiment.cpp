@@ -1,7 +1,9 @@
 // `jointpred experiment --models m1,m2,... --data DIR --out DIR [--configs DIR] [--overlay FILE]
 // [--set key=value ...] [--warm-start MODEL] [--second-seed MODEL]`: trains (or loads) each model, evaluates it on the validation split and
-// times it, and writes the paper's Tables I and II (experiment/experiment.h).
+// times it, and writes the paper's Tables I and II (experiment/experiment.h); in render builds
+// also <out>/figures/: each model's worlds on the same interaction scene and the training curves.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -10,6 +12,12 @@
 #include "jp/cli/command.h"
 #include "jp/core/interrupt.h"
 #include "jp/experiment/experiment.h"
+#ifdef JP_WITH_RENDER
+#include "jp/av2/dataset.h"
+#include "jp/render/curve_plot.h"
+#include "jp/render/run_history.h"
+#include "jp/render/scene_figure.h"
+#endif
 
 namespace jp::cli {
 
@@ -41,6 +49,44 @@ std::vector<std::string> split_list(const std::string& text) {
   return out;
 }
 
+#ifdef JP_WITH_RENDER
+// <out>/figures/worlds_<run>.png for every model on the figure scene, and training_curves.png.
+void write_figures(const experiment::ExperimentResult& result, const std::filesystem::path& data,
+                   const std::filesystem::path& out) {
+  namespace fs = std::filesystem;
+  const fs::path dir = out / "figures";
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw CommandError(dir.string() + ": cannot create (" + ec.message() + ")");
+  if (!result.figure_scenario_id.empty()) {
+    auto index = av2::discover_dataset(data / "val" / result.figure_scenario_id);
+    if (!index) throw run_error(index.error());
+    auto loaded = av2::load_scenario(index->scenarios.front());
+    if (!loaded) throw run_error(loaded.error());
+    for (const auto& figure : result.figures) {
+      const fs::path path = dir / ("worlds_" + figure.model + ".png");
+      auto layout = render::render_scene_figure(path, loaded->scenario, loaded->map, &figure.forecast);
+      if (!layout) throw run_error(layout.error());
+      std::printf("%s: %d worlds of scenario %s -> %s\n", figure.row.c_str(),
+                  figure.forecast.num_worlds, result.figure_scenario_id.c_str(), path.c_str());
+    }
+  }
+  std::vector<render::RunHistory> histories;
+  for (const auto& run : result.runs) {
+    auto history = render::read_run_history(run.run_dir);
+    if (!history) throw run_error(history.error());
+    histories.push_back(std::move(*history));
+  }
+  if (!histories.empty()) {
+    const fs::path path = dir / "training_curves.png";
+    if (Status status = render::render_run_curves(path, histories); !status) {
+      throw run_error(status.message());
+    }
+    std::printf("training curves of %zu runs -> %s\n", histories.size(), path.c_str());
+  }
+}
+#endif
+
 int run_experiment_command(const ExperimentCliOptions& cli) {
   experiment::ExperimentOptions options;
   options.models = split_list(cli.models);
@@ -66,6 +112,9 @@ int run_experiment_command(const ExperimentCliOptions& cli) {
   if (!result) throw run_error(result.error());
   std::printf("%s", experiment::tables_markdown(*result, options.num_worlds).c_str());
   std::printf("\ntables -> %s, %s\n", result->markdown.c_str(), result->json.c_str());
+#ifdef JP_WITH_RENDER
+  write_figures(*result, options.data, options.out);
+#endif
   return 0;
 }
 
@@ -81,7 +130,7 @@ Command add_experiment_command(CLI::App& root) {
   app->add_option("--data", o->data, "AV2 tree with train/ and val/ splits")->required();
   app->add_option("--out", o->out, "results folder (runs/, cache/, tables.md, results.json)")
       ->required();
-  app->add_option("--configs", o->configs, "folder of <model>.yaml configurations (default: configs/paper/, embedded in the binary)");
+  app->add_option("--configs", o->configs, "folder of <model>.yaml configurations, on disk or embedded (e.g. study: configs/study/); default: configs/paper/, embedded in the binary");
   app->add_option("--overlay", o->overlay, "YAML applied on top of every model's configuration");
   app->add_option("--set", o->set, "override a configuration key: key=value (repeatable)");
   app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
