@@ -25,6 +25,40 @@ std::string first_names(const std::vector<std::string>& names, size_t limit = 5)
   return out;
 }
 
+// The shared decoder tensor a per-mode head replicates: the name without its `heads.<k>.`
+// segments and without the Anchor Point Transformer's `multi_mlp.` wrapper
+// (pred_net.heads.3.reg.0.weight and pred_net.multi_mlp.heads.3.reg.0.weight -> pred_net.reg.0.weight);
+// the name itself when it has no such segment.
+std::string shared_decoder_name(const std::string& name) {
+  std::string out;
+  size_t i = 0;
+  bool changed = false;
+  while (i < name.size()) {
+    const size_t end = name.find('.', i);
+    const std::string part = name.substr(i, end == std::string::npos ? std::string::npos : end - i);
+    const size_t next = end == std::string::npos ? name.size() : end + 1;
+    if (part == "multi_mlp") {
+      changed = true;
+      i = next;
+      continue;
+    }
+    if (part == "heads" && end != std::string::npos) {
+      const size_t index_end = name.find('.', next);
+      const std::string index = name.substr(next, index_end == std::string::npos
+                                                      ? std::string::npos : index_end - next);
+      if (index_end != std::string::npos && !index.empty() &&
+          index.find_first_not_of("0123456789") == std::string::npos) {
+        changed = true;
+        i = index_end + 1;
+        continue;
+      }
+    }
+    out += (out.empty() ? "" : ".") + part;
+    i = next;
+  }
+  return changed ? out : name;
+}
+
 }  // namespace
 
 Expected<StateDict> read_model_weights(const std::filesystem::path& path) {
@@ -40,7 +74,12 @@ Expected<StateDict> read_model_weights(const std::filesystem::path& path) {
 
 std::string WarmStartReport::summary() const {
   std::string out = "loaded " + std::to_string(loaded) + " of " + std::to_string(model_tensors) +
-                    " tensors, " + std::to_string(fresh.size()) + " new";
+                    " tensors";
+  if (replicated > 0) {
+    out += " (" + std::to_string(replicated) + " of them per-mode heads copied from the shared "
+           "decoder)";
+  }
+  out += ", " + std::to_string(fresh.size()) + " new";
   if (!fresh.empty()) out += " (" + first_names(fresh) + ")";
   out += ", " + std::to_string(ignored.size()) + " ignored";
   if (!ignored.empty()) out += " (" + first_names(ignored) + ")";
@@ -64,9 +103,21 @@ Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const Stat
   const StateDict targets = module_state_dict(module);
   report.model_tensors = static_cast<int64_t>(targets.size());
   for (const auto& [name, target] : targets) {
-    const auto found = by_name.find(name);
+    auto found = by_name.find(name);
     if (found == by_name.end()) {
-      report.fresh.push_back(name);
+      // A per-mode head (Multi-MLP, Anchor Point Transformer) starts as a copy of the shared
+      // decoder it replicates (SIMPL's cls / reg MLPs), when the file has one of that shape.
+      const std::string shared = shared_decoder_name(name);
+      const auto copy = shared == name ? by_name.end() : by_name.find(shared);
+      if (copy != by_name.end() && copy->second->sizes() == target.sizes()) {
+        torch::Tensor view = target;
+        view.copy_(copy->second->to(target.device(), target.scalar_type()));
+        used.insert(shared);
+        ++report.loaded;
+        ++report.replicated;
+      } else {
+        report.fresh.push_back(name);
+      }
       continue;
     }
     const torch::Tensor& source_tensor = *found->second;

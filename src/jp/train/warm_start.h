@@ -6,7 +6,12 @@
 // of the model, by name and shape, and nothing else (the error names the first mismatches);
 // partial mode (a different architecture, e.g. a joint model or the CVAE's encoders from a
 // trained SIMPL) copies every tensor whose name and shape match and reports what it loaded,
-// what is new and what it ignored.
+// what is new and what it ignored. In partial mode the per-mode heads of a Multi-MLP or Anchor
+// Point Transformer decoder (`heads.<k>.cls`, `heads.<k>.reg`, also under `multi_mlp.`) that
+// the file lacks start as copies of the shared decoder's `cls` / `reg` of SIMPL when the file has
+// them: K copies of a trained head differ only through their fresh `proj` layers, so the modes
+// are apart from the first step, where K fresh heads all start near zero and the scene-level
+// winner-takes-all loss trains one of them (docs/models.md, "The study's recipe").
 #pragma once
 
 #include <torch/nn/module.h>
@@ -26,6 +31,7 @@ Expected<StateDict> read_model_weights(const std::filesystem::path& path);
 
 struct WarmStartReport {
   int64_t loaded = 0;                 // tensors copied
+  int64_t replicated = 0;             // ... of which per-mode heads from a shared decoder tensor
   int64_t model_tensors = 0;          // parameters + buffers of the model
   std::vector<std::string> fresh;     // model tensors the file does not have (kept as initialised)
   std::vector<std::string> ignored;   // file tensors not used: unknown names or other shapes
