@@ -367,14 +367,18 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
   // The scene-consistency columns when the validation split has interaction labels.
   const bool consistency = std::any_of(result.table_one.begin(), result.table_one.end(),
                                        [](const TableOneRow& r) { return r.interaction_scenarios > 0; });
-  md += "| Model | minSFDE (K=" + k + ") | minSADE (K=" + k + ") | actorMR (K=" + k +
-        ") | actorCR (K=" + k + ") | focal minFDE (K=" + k + ")";
-  md += " | world spread [m]";
-  if (consistency) md += " | contradictory worlds | best world's outcome right | both outcomes";
-  md += " | scenarios |\n";
-  const int columns = static_cast<int>(std::count(md.begin() + static_cast<std::ptrdiff_t>(
-                                                      md.rfind("| Model")), md.end(), '|')) - 1;
-  for (int c = 0; c < columns; ++c) md += "|---";
+  std::vector<std::string> columns = {"Model",           "minSFDE (K=" + k + ")",
+                                      "minSADE (K=" + k + ")", "actorMR (K=" + k + ")",
+                                      "actorCR (K=" + k + ")", "focal minFDE (K=" + k + ")",
+                                      "world spread [m]"};
+  if (consistency) {
+    columns.insert(columns.end(), {"contradictory worlds", "best world's outcome right",
+                                   "both outcomes"});
+  }
+  columns.push_back("scenarios");
+  for (const auto& c : columns) md += "| " + c + " ";
+  md += "|\n";
+  for (size_t c = 0; c < columns.size(); ++c) md += "|---";
   md += "|\n";
   for (const auto& r : result.table_one) {
     md += "| " + r.row + (r.generative ? " †" : "") + " | " + format_stat(r.min_sfde, 3) + " | " +
