@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "jp/render/curve_plot.h"
 #include "jp/render/run_history.h"
@@ -124,6 +126,33 @@ TEST(CurvePlot, RendersSeveralRunsToPngAndSvg) {
   const auto bad = render_run_curves(dir / "curves.gif", runs);
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.message().find("curves.gif"), std::string::npos);
+}
+
+// Many runs: the legend wraps into further rows instead of running off the image, so every run's
+// swatch is drawn (the seventh colour of the palette, #2fa8e0, in a second row).
+TEST(CurvePlot, LegendWrapsWhenRunsDoNotFitOneRow) {
+  std::vector<RunHistory> runs;
+  for (int r = 0; r < 7; ++r) {
+    std::string text;
+    for (int epoch = 0; epoch < 4; ++epoch) text += record(epoch + 1, true, 2.0 / (epoch + 1)) + "\n";
+    auto run = parse_run_history(text, "marginal_recombination_run_" + std::to_string(r));
+    ASSERT_TRUE(run);
+    runs.push_back(*run);
+  }
+  auto canvas = Canvas::image(1500, 900);
+  ASSERT_TRUE(canvas);
+  draw_run_curves(*canvas, runs);
+  const auto is_seventh = [](const Pixel& p) { return p.r == 0x2f && p.g == 0xa8 && p.b == 0xe0; };
+  int first_row = 0, later_rows = 0;
+  for (int y = 0; y < 64; ++y) {  // the legend rows (ui = 1.125: rows of 29 px)
+    for (int x = 0; x < 1500; ++x) {
+      if (!is_seventh(canvas->pixel(x, y))) continue;
+      (y < 36 ? first_row : later_rows) += 1;
+    }
+  }
+  EXPECT_EQ(first_row, 0);
+  EXPECT_GT(later_rows, 20);  // the swatch, a 3 px wide line
+  EXPECT_TRUE(canvas->finish());
 }
 
 TEST(CurvePlot, RunWithoutValidationStillDraws) {

@@ -321,33 +321,54 @@ void draw_run_curves(Canvas& canvas, std::span<const RunHistory> runs) {
   set_source(cr, rgb_hex(0xffffff));
   cairo_paint(cr);
 
-  // Legend row: one swatch per run, the best epoch's marker explained.
-  const double legend_h = 30.0 * ui;
-  double cursor = 12.0 * ui;
+  // Legend: one swatch per run, then the best epoch's marker explained, in as many rows as the
+  // width needs (the items are laid out first, then drawn).
   set_font(cr, 12.0 * ui);
-  for (size_t run_idx = 0; run_idx < runs.size(); ++run_idx) {
-    set_source(cr, run_color(run_idx));
-    cairo_set_line_width(cr, 3.0 * ui);
-    cairo_move_to(cr, cursor, 0.5 * legend_h);
-    cairo_line_to(cr, cursor + 22.0 * ui, 0.5 * legend_h);
-    cairo_stroke(cr);
-    cursor += 28.0 * ui;
-    set_source(cr, kText);
-    const std::string name = runs[run_idx].name + " (" +
-                             std::to_string(runs[run_idx].epochs.size()) + " epochs)";
-    cairo_move_to(cr, cursor, 0.5 * legend_h + 4.0 * ui);
-    cairo_show_text(cr, name.c_str());
-    cursor += extents_of(cr, name).x_advance + 22.0 * ui;
+  const double row_h = 26.0 * ui;
+  const double margin = 12.0 * ui;
+  struct LegendItem {
+    std::string text;
+    double x = 0, y = 0;  // swatch start, row centre
+  };
+  std::vector<LegendItem> items;
+  for (const auto& run : runs) {
+    items.push_back({run.name + " (" + std::to_string(run.epochs.size()) + " epochs)"});
   }
-  cairo_new_path(cr);
-  cairo_arc(cr, cursor + 5.0 * ui, 0.5 * legend_h, 5.0 * ui, 0.0, 2.0 * std::numbers::pi);
-  set_source(cr, rgb_hex(0xffffff));
-  cairo_fill_preserve(cr);
-  set_source(cr, kText);
-  cairo_set_line_width(cr, 2.0 * ui);
-  cairo_stroke(cr);
-  cairo_move_to(cr, cursor + 15.0 * ui, 0.5 * legend_h + 4.0 * ui);
-  cairo_show_text(cr, "best epoch");
+  items.push_back({"best epoch"});
+  double cursor = margin;
+  double row_y = 0.5 * row_h + 2.0 * ui;
+  for (auto& item : items) {
+    const double item_w = 28.0 * ui + extents_of(cr, item.text).x_advance;
+    if (cursor > margin && cursor + item_w > width - margin) {
+      cursor = margin;
+      row_y += row_h;
+    }
+    item.x = cursor;
+    item.y = row_y;
+    cursor += item_w + 22.0 * ui;
+  }
+  const double legend_h = row_y + 0.5 * row_h;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const auto& item = items[i];
+    if (i < runs.size()) {
+      set_source(cr, run_color(i));
+      cairo_set_line_width(cr, 3.0 * ui);
+      cairo_move_to(cr, item.x, item.y);
+      cairo_line_to(cr, item.x + 22.0 * ui, item.y);
+      cairo_stroke(cr);
+    } else {
+      cairo_new_path(cr);
+      cairo_arc(cr, item.x + 11.0 * ui, item.y, 5.0 * ui, 0.0, 2.0 * std::numbers::pi);
+      set_source(cr, rgb_hex(0xffffff));
+      cairo_fill_preserve(cr);
+      set_source(cr, kText);
+      cairo_set_line_width(cr, 2.0 * ui);
+      cairo_stroke(cr);
+    }
+    set_source(cr, kText);
+    cairo_move_to(cr, item.x + 28.0 * ui, item.y + 4.0 * ui);
+    cairo_show_text(cr, item.text.c_str());
+  }
 
   const std::vector<PanelSpec> specs = panel_specs();
   const int cols = width >= height ? 3 : 2;
