@@ -103,7 +103,7 @@ Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const Stat
   const StateDict targets = module_state_dict(module);
   report.model_tensors = static_cast<int64_t>(targets.size());
   for (const auto& [name, target] : targets) {
-    auto found = by_name.find(name);
+    const auto found = by_name.find(name);
     if (found == by_name.end()) {
       // A per-mode head (Multi-MLP, Anchor Point Transformer) starts as a copy of the shared
       // decoder it replicates (SIMPL's cls / reg MLPs), when the file has one of that shape.
