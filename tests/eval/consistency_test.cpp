@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -169,6 +170,22 @@ TEST(WorldSpread, MeanPairwiseFinalDistanceOverActors) {
   // Identical worlds (a collapsed generative model): 0.
   Forecast same = crossing(4);
   EXPECT_EQ(world_spread(same), 0.0);
+}
+
+// The example scene: labelled before unlabelled, then the widest worlds, the first on ties.
+TEST(WorldSpread, MostSpreadForecastPrefersLabelledScenes) {
+  const auto with_spread = [](const std::string& id, double dx) {
+    Forecast f = make_forecast(id, {"focal"}, 2);
+    f.trajectory(1, 0)[2 * (kT - 1)] = dx;
+    return f;
+  };
+  std::vector<Forecast> forecasts = {with_spread("wide", 9.0), with_spread("a", 2.0),
+                                     with_spread("b", 3.0), with_spread("c", 3.0)};
+  std::map<std::string, InteractionOutcome> labels = {{"a", label(0)}, {"b", label(0)},
+                                                      {"c", label(1)}};
+  EXPECT_EQ(most_spread_forecast(forecasts, labels)->scenario_id, "b");
+  EXPECT_EQ(most_spread_forecast(forecasts, {})->scenario_id, "wide");
+  EXPECT_EQ(most_spread_forecast({}, labels), nullptr);
 }
 
 }  // namespace

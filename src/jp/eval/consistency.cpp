@@ -147,4 +147,22 @@ Expected<AggregateConsistency> evaluate_consistency(
   return acc.result();
 }
 
+const Forecast* most_spread_forecast(std::span<const Forecast> forecasts,
+                                     const std::map<std::string, InteractionOutcome>& labels) {
+  const Forecast* chosen = nullptr;
+  bool chosen_labelled = false;
+  double chosen_spread = 0.0;
+  for (const auto& f : forecasts) {
+    const bool labelled = labels.count(f.scenario_id) > 0;
+    const double spread = world_spread(f);
+    if (chosen == nullptr || (labelled && !chosen_labelled) ||
+        (labelled == chosen_labelled && spread > chosen_spread)) {
+      chosen = &f;
+      chosen_labelled = labelled;
+      chosen_spread = spread;
+    }
+  }
+  return chosen;
+}
+
 }  // namespace jp::eval

@@ -97,4 +97,10 @@ Expected<AggregateConsistency> evaluate_consistency(
     std::span<const Forecast> forecasts, std::span<const ScenarioMetrics> metrics,
     const std::map<std::string, InteractionOutcome>& labels, const ConsistencyOptions& options = {});
 
+// The forecast to show as an example: a labelled interaction scene before any other, and among
+// those the one whose worlds are furthest apart (world_spread); the first on ties; nullptr when
+// `forecasts` is empty. The demo's and the experiment's figure scene.
+const Forecast* most_spread_forecast(std::span<const Forecast> forecasts,
+                                     const std::map<std::string, InteractionOutcome>& labels);
+
 }  // namespace jp::eval

@@ -205,20 +205,6 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path
   return evaluation;
 }
 
-// The figure scene: the labelled scene (any scene when none is) whose worlds are furthest apart.
-std::string pick_figure_scene(std::span<const eval::Forecast> forecasts, const Labels& labels) {
-  std::string best_id;
-  double best = -1.0;
-  for (const auto& f : forecasts) {
-    const double value = eval::world_spread(f) + (labels.count(f.scenario_id) > 0 ? 1e9 : 0.0);
-    if (value > best) {
-      best = value;
-      best_id = f.scenario_id;
-    }
-  }
-  return best_id;
-}
-
 struct TimingScene {
   av2::Scenario scenario;
   data::SceneTensors scene;
@@ -555,7 +541,9 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     JP_ASSIGN_OR_RETURN(auto evaluation,
                         evaluate_model(job.model, ckpt, val_data, generative, labels, options));
     if (result.figure_scenario_id.empty()) {
-      result.figure_scenario_id = pick_figure_scene(evaluation.first, labels);
+      if (const auto* f = eval::most_spread_forecast(evaluation.first, labels)) {
+        result.figure_scenario_id = f->scenario_id;
+      }
     }
     for (auto& f : evaluation.first) {
       if (f.scenario_id != result.figure_scenario_id) continue;

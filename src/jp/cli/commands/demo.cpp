@@ -305,22 +305,12 @@ std::vector<std::string> run_evaluate_stage(DemoContext& context) {
 #if defined(JP_WITH_TORCH) && defined(JP_WITH_RENDER)
 std::vector<std::string> run_render_stage(DemoContext& context) {
   if (context.recombined.empty()) throw CommandError("demo: no forecasts to draw");
-  // The interaction scene (any val scene when there are no labels) whose worlds differ most:
-  // the mean over scored actors of the mean pairwise distance of the worlds' final positions.
+  // The interaction scene (any val scene when there are no labels) whose worlds differ most.
   auto val_index = av2::discover_dataset(context.data_dir / "val");
   if (!val_index) throw CommandError("demo: " + val_index.error());
   auto labels = eval::read_interaction_outcomes(*val_index);
   if (!labels) throw CommandError("demo: " + labels.error());
-  const eval::Forecast* chosen = nullptr;
-  double best = -1.0;
-  for (const auto& f : context.recombined) {
-    const bool labelled = labels->count(f.scenario_id) > 0;
-    const double value = eval::world_spread(f) + (labelled ? 1e6 : 0.0);  // labelled scenes first
-    if (value > best) {
-      best = value;
-      chosen = &f;
-    }
-  }
+  const eval::Forecast* chosen = eval::most_spread_forecast(context.recombined, *labels);
   const bool labelled = labels->count(chosen->scenario_id) > 0;
   auto index = av2::discover_dataset(context.data_dir / "val" / chosen->scenario_id);
   if (!index) throw CommandError("demo: " + index.error());
