@@ -25,6 +25,38 @@ if(JP_WITH_TORCH)
   # TORCH_CXX_FLAGS carries the ABI define of the LibTorch build.
   separate_arguments(_jp_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
   target_compile_options(jp_torch INTERFACE ${_jp_torch_flags})
+  # The LibTorch of the PyPI wheel (JP_TORCH=pip scripts/setup) ships its own {fmt} (v11 and
+  # later) in its include folder, which would shadow the system's {fmt} that Debian's spdlog is
+  # built against. A folder holding only a link to the system's fmt/ goes first (-I is searched
+  # before LibTorch's -isystem folders); LibTorch's headers we use compile against either.
+  # The wheel's CUDA libraries (cuDNN, NCCL, cuBLAS, the CUDA runtime, ...) are separate PyPI
+  # packages beside it, under site-packages/nvidia/*/lib, which libtorch_cuda finds through its
+  # RPATH. A CUDA toolkit on the machine may hold older libraries of the same names (NCCL without
+  # the symbols the wheel needs): the linker and the loader look in the wheel's folders first.
+  file(GLOB _jp_wheel_cuda_libs LIST_DIRECTORIES true "${TORCH_INSTALL_PREFIX}/../nvidia/*/lib")
+  foreach(_dir IN LISTS _jp_wheel_cuda_libs)
+    get_filename_component(_dir "${_dir}" REALPATH)
+    target_link_options(jp_torch INTERFACE "LINKER:-rpath-link,${_dir}" "LINKER:-rpath,${_dir}")
+  endforeach()
+  if(_jp_wheel_cuda_libs)
+    list(LENGTH _jp_wheel_cuda_libs _jp_n)
+    message(STATUS "LibTorch from a wheel: ${_jp_n} CUDA library folders of site-packages/nvidia go first")
+  endif()
+
+  get_target_property(_jp_torch_includes torch INTERFACE_INCLUDE_DIRECTORIES)
+  foreach(_dir IN LISTS _jp_torch_includes)
+    if(EXISTS "${_dir}/fmt/core.h")
+      find_package(fmt REQUIRED)
+      get_target_property(_jp_fmt_includes fmt::fmt INTERFACE_INCLUDE_DIRECTORIES)
+      find_path(JP_SYSTEM_FMT_DIR fmt/core.h PATHS ${_jp_fmt_includes} NO_DEFAULT_PATH REQUIRED)
+      set(_jp_fmt_shim "${CMAKE_BINARY_DIR}/system-fmt")
+      file(MAKE_DIRECTORY "${_jp_fmt_shim}")
+      file(CREATE_LINK "${JP_SYSTEM_FMT_DIR}/fmt" "${_jp_fmt_shim}/fmt" SYMBOLIC)
+      target_include_directories(jp_torch BEFORE INTERFACE "${_jp_fmt_shim}")
+      message(STATUS "LibTorch bundles {fmt} in ${_dir}; the system's in ${JP_SYSTEM_FMT_DIR} goes first")
+      break()
+    endif()
+  endforeach()
 
   # One precompiled <torch/torch.h> shared by every torch target (REUSE_FROM): a torch PCH
   # costs about a minute and a gigabyte per target, which dominated the CI build when each

@@ -15,9 +15,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-TEST(Demo, TrainedModelBeatsConstantVelocity) {
+// The demo's own seed and another: the recipe must beat constant velocity, not one lucky seed
+// (the earlier recipe won at seed 1 and lost at seed 2, docs/models.md "The demo's recipe").
+class Demo : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(Demo, TrainedModelBeatsConstantVelocity) {
   const fs::path root = jp::testing::make_temp_dir("jp-demo-learns");
-  const auto r = jp::testing::run_binary(JP_BINARY, "demo --out " + (root / "demo-out").string());
+  const auto r = jp::testing::run_binary(
+      JP_BINARY, "demo --out " + (root / "demo-out").string() + " --seed " + GetParam());
   ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
   // The closing lines: ratios of the recombined SIMPL to constant velocity, and the verdict.
   const std::regex ratios(
@@ -44,5 +49,8 @@ TEST(Demo, TrainedModelBeatsConstantVelocity) {
   EXPECT_GT(fs::file_size(root / "demo-out" / "curves.png"), 10000u);
 #endif
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, Demo, ::testing::Values("1", "2"),
+                         [](const auto& info) { return std::string("seed") + info.param; });
 
 }  // namespace

@@ -73,7 +73,40 @@ struct Case {
   std::vector<std::string> set;
   double reg_factor;  // the regression loss must fall by this factor
   double fde_ratio;   // focal minFDE6 must end below this fraction of constant velocity; 0: unchecked
+  // Start from the trained marginal SIMPL (partial warm start), as the study trains the CVAE.
+  // From the seeded initialisation the CVAE sits on a plateau (loss ~18.8 on these scenes) that
+  // Debian's LibTorch 1.13 left within 150 epochs and the PyPI wheel's 2.16 did not (their
+  // kernels round differently); warm, it learns on both (reg 20.5 -> 3.4 and 18.8 -> 1.0).
+  bool warm = false;
 };
+
+const std::vector<std::string>& common_settings() {
+  static const std::vector<std::string> set = {
+      "model.d_embed=32", "model.n_scene_head=4",  "model.n_scene_layer=2",
+      "model.cvae_sft_layers=1", "model.dropout=0", "data.augment=false",
+      "run.batch_size=1", "run.val_every=100000", "run.threads=1", "run.seed=3"};
+  return set;
+}
+
+const std::vector<std::string> kMarginal = {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2",
+                                            "optim.decay_epoch=40"};
+
+// The marginal SIMPL of the first case, trained once: the warm start of the `warm` cases.
+const std::filesystem::path& marginal_checkpoint() {
+  static const std::filesystem::path ckpt = [] {
+    auto set = common_settings();
+    set.insert(set.end(), kMarginal.begin(), kMarginal.end());
+    auto config = load_train_config("", set);
+    EXPECT_TRUE(config) << config.error();
+    const auto run_dir = jp::testing::make_temp_dir("jp-overfit-warm-start");
+    auto trainer = Trainer::create(*config, {cache(), cache()}, run_dir, false);
+    EXPECT_TRUE(trainer) << trainer.error();
+    auto summary = (*trainer)->run();
+    EXPECT_TRUE(summary) << summary.error();
+    return run_dir / kLastCheckpointName;
+  }();
+  return ckpt;
+}
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 
@@ -81,13 +114,14 @@ class Overfit : public ::testing::TestWithParam<Case> {};
 
 TEST_P(Overfit, LearnsAHandfulOfScenes) {
   const auto& c = GetParam();
-  std::vector<std::string> set = {"model.d_embed=32", "model.n_scene_head=4",
-                                  "model.n_scene_layer=2", "model.cvae_sft_layers=1",
-                                  "model.dropout=0", "data.augment=false", "run.batch_size=1",
-                                  "run.val_every=100000", "run.threads=1", "run.seed=3"};
+  auto set = common_settings();
   set.insert(set.end(), c.set.begin(), c.set.end());
   auto config = load_train_config("", set);
   ASSERT_TRUE(config) << config.error();
+  if (c.warm) {
+    config->init.checkpoint = marginal_checkpoint().string();
+    config->init.partial = true;
+  }
   const auto run_dir = jp::testing::make_temp_dir(std::string("jp-overfit-") + c.name);
   auto trainer = Trainer::create(*config, {cache(), cache()}, run_dir, false);
   ASSERT_TRUE(trainer) << trainer.error();
@@ -114,11 +148,11 @@ TEST_P(Overfit, LearnsAHandfulOfScenes) {
 INSTANTIATE_TEST_SUITE_P(
     PaperModels, Overfit,
     ::testing::Values(
-        Case{"marginal", {"loss.kind=simpl", "run.epochs=60", "optim.lr=2e-2", "optim.decay_epoch=40"}, 5.0, 0.7},
+        Case{"marginal", kMarginal, 5.0, 0.7},
         Case{"joint_loss", {"loss.kind=scene", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
-        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0}),
+        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0, true}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -11,10 +11,15 @@
 #ifndef USE_C10D_NCCL
 #define USE_C10D_NCCL
 #endif
+#if __has_include(<torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>)
+#include <torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>  // LibTorch 2.1x
+#else
 #include <torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>
+#endif
 #endif
 
 #include <torch/torch.h>
+#include <torch/version.h>
 
 #include <cstdlib>
 #include <limits>
@@ -104,10 +109,25 @@ std::vector<std::pair<size_t, size_t>> plan_buckets(const std::vector<torch::Ten
   return buckets;
 }
 
+// LibTorch 2 split the process group into a front (c10d::ProcessGroup) and per-device backends;
+// Gloo and NCCL are backends there, with the same broadcast / allreduce / barrier calls we use.
+#if TORCH_VERSION_MAJOR >= 2
+using GroupBase = c10d::Backend;
+#else
+using GroupBase = c10d::ProcessGroup;
+#endif
+#if defined(JP_WITH_NCCL)
+#if __has_include(<torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>)
+using NcclGroup = c10d::nccl2::ProcessGroupNCCL;
+#else
+using NcclGroup = c10d::ProcessGroupNCCL;
+#endif
+#endif
+
 struct Communicator::Impl {
   torch::Device device{torch::kCPU};
   c10::intrusive_ptr<c10d::Store> store;
-  c10::intrusive_ptr<c10d::ProcessGroup> group;
+  c10::intrusive_ptr<GroupBase> group;
 };
 
 Communicator::Communicator(DistEnv env, Options options, std::string backend,
@@ -167,10 +187,10 @@ Expected<std::unique_ptr<Communicator>> Communicator::connect(const DistEnv& env
 #if defined(JP_WITH_NCCL)
       // Without blocking waits NCCL ignores the timeout; a dead peer would hang the others.
       setenv("NCCL_BLOCKING_WAIT", "1", /*overwrite=*/0);
-      auto nccl_options = c10d::ProcessGroupNCCL::Options::create();
+      auto nccl_options = NcclGroup::Options::create();
       nccl_options->timeout = options.timeout;
-      impl->group = c10::make_intrusive<c10d::ProcessGroupNCCL>(impl->store, env.rank,
-                                                                env.world_size, nccl_options);
+      impl->group =
+          c10::make_intrusive<NcclGroup>(impl->store, env.rank, env.world_size, nccl_options);
 #endif
     }
   } catch (const std::exception& e) {

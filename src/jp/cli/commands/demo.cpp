@@ -53,7 +53,7 @@ namespace {
 
 struct DemoOptions {
   std::string out = "demo-out";     // working folder; the data set goes to <out>/data
-  std::string scenarios = "400";    // synthetic scenarios over train / val / test
+  std::string scenarios = "600";    // synthetic scenarios over train / val / test
   std::string seed = "1";
   std::string preset = "interaction";  // synth preset
   std::string threads;              // empty: 1 for torch, one worker per core for synth / preprocess
@@ -64,7 +64,7 @@ struct DemoOptions {
 struct DemoContext {
   std::filesystem::path work_dir;
   std::filesystem::path data_dir;  // <work_dir>/data, the AV2 tree
-  int64_t num_scenarios = 400;
+  int64_t num_scenarios = 600;
   uint64_t seed = 1;
   std::string preset = "interaction";
   int threads = 1;       // torch + OpenBLAS threads (training, prediction)

@@ -3,8 +3,10 @@
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
+#include <torch/version.h>
 
 #include <numeric>
+#include <variant>
 
 #include "jp/core/check.h"
 #include "jp/models/layers/conv1d_kernels.h"
@@ -54,18 +56,27 @@ bool cpu_float(const torch::Tensor& t) {
 
 }  // namespace
 
+// LibTorch 1.x has its own variant (c10::get_if); LibTorch 2 uses std::variant.
+#if TORCH_VERSION_MAJOR >= 2
+using std::get_if;
+using std::holds_alternative;
+#else
+using c10::get_if;
+using c10::holds_alternative;
+#endif
+
 bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm) {
   const auto& co = conv.options;
   const auto& no = norm.options;
   const int64_t k = co.kernel_size()->at(0);
-  const auto* pad = c10::get_if<torch::ExpandingArray<1>>(&co.padding());
+  const auto* pad = get_if<torch::ExpandingArray<1>>(&co.padding());
   const bool geometry = co.dilation()->at(0) == 1 && co.groups() == 1 && !co.bias() &&
                         pad != nullptr && ((k == 1 && (*pad)->at(0) == 0) ||
                                            (k == 3 && (*pad)->at(0) == 1));
   const bool need_grad = torch::GradMode::is_enabled() &&
                          (conv.weight.requires_grad() ||
                           (no.affine() && norm.weight.requires_grad()));
-  const bool zero_padding = c10::holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
+  const bool zero_padding = holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
   return geometry && zero_padding && !need_grad && no.num_groups() == 1 && no.affine() &&
          cpu_float(conv.weight) && cpu_float(norm.weight) && cpu_float(norm.bias);
 }
