@@ -25,10 +25,6 @@ if(JP_WITH_TORCH)
   # TORCH_CXX_FLAGS carries the ABI define of the LibTorch build.
   separate_arguments(_jp_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
   target_compile_options(jp_torch INTERFACE ${_jp_torch_flags})
-  # The LibTorch of the PyPI wheel (JP_TORCH=pip scripts/setup) ships its own {fmt} (v11 and
-  # later) in its include folder, which would shadow the system's {fmt} that Debian's spdlog is
-  # built against. A folder holding only a link to the system's fmt/ goes first (-I is searched
-  # before LibTorch's -isystem folders); LibTorch's headers we use compile against either.
   # The wheel's CUDA libraries (cuDNN, NCCL, cuBLAS, the CUDA runtime, ...) are separate PyPI
   # packages beside it, under site-packages/nvidia/*/lib, which libtorch_cuda finds through its
   # RPATH. A CUDA toolkit on the machine may hold older libraries of the same names (NCCL without
@@ -43,6 +39,10 @@ if(JP_WITH_TORCH)
     message(STATUS "LibTorch from a wheel: ${_jp_n} CUDA library folders of site-packages/nvidia go first")
   endif()
 
+  # The LibTorch of the PyPI wheel (JP_TORCH=pip scripts/setup) ships its own {fmt} (v11 and
+  # later) in its include folder, which would shadow the system's {fmt} that Debian's spdlog is
+  # built against. A folder holding only a link to the system's fmt/ goes first (-I is searched
+  # before LibTorch's -isystem folders); LibTorch's headers we use compile against either.
   get_target_property(_jp_torch_includes torch INTERFACE_INCLUDE_DIRECTORIES)
   foreach(_dir IN LISTS _jp_torch_includes)
     if(EXISTS "${_dir}/fmt/core.h")

@@ -12,7 +12,7 @@
 #define USE_C10D_NCCL
 #endif
 #if __has_include(<torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>)
-#include <torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>  // LibTorch 2.1x
+#include <torch/csrc/distributed/c10d/nccl2/ProcessGroupNCCL.hpp>  // LibTorch 2.16
 #else
 #include <torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp>
 #endif
