@@ -145,13 +145,18 @@ TEST_P(Overfit, LearnsAHandfulOfScenes) {
   }
 }
 
+// The Anchor Point Transformer at 2e-3 for 200 epochs: at 3e-3 (150 epochs) it sat on a plateau
+// (loss ~18.8) that Debian's LibTorch 1.13 left after about ten epochs and the PyPI wheel's 2.16
+// not at all, the two builds' rounding deciding (docs/builds.md). At 2e-3 both builds learn at
+// the same pace (after 150 epochs 8.57 and 8.41; after 200: 4.9 and 5.6 at seed 3, 5.3 and 6.5 at
+// seed 4).
 INSTANTIATE_TEST_SUITE_P(
     PaperModels, Overfit,
     ::testing::Values(
         Case{"marginal", kMarginal, 5.0, 0.7},
         Case{"joint_loss", {"loss.kind=scene", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
-        Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
+        Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=200", "optim.lr=2e-3", "optim.decay_epoch=180", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
         Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0, true}),
     [](const auto& info) { return std::string(info.param.name); });
 
