@@ -51,9 +51,11 @@ namespace jp::cli {
 
 namespace {
 
+constexpr int64_t kDefaultScenarios = 600;  // configs/demo.yaml's recipe is chosen for this size
+
 struct DemoOptions {
   std::string out = "demo-out";     // working folder; the data set goes to <out>/data
-  std::string scenarios = "600";    // synthetic scenarios over train / val / test
+  std::string scenarios = std::to_string(kDefaultScenarios);  // over train / val / test
   std::string seed = "1";
   std::string preset = "interaction";  // synth preset
   std::string threads;              // empty: 1 for torch, one worker per core for synth / preprocess
@@ -64,7 +66,7 @@ struct DemoOptions {
 struct DemoContext {
   std::filesystem::path work_dir;
   std::filesystem::path data_dir;  // <work_dir>/data, the AV2 tree
-  int64_t num_scenarios = 600;
+  int64_t num_scenarios = kDefaultScenarios;  // --scenarios
   uint64_t seed = 1;
   std::string preset = "interaction";
   int threads = 1;       // torch + OpenBLAS threads (training, prediction)
