@@ -2,11 +2,17 @@
 //   BM_BuildScene/<id>:     Scenario + StaticMap in memory -> SimplScene (selection, frames,
 //                           lane tokens, ACTORS/LANES, RPE). Reference: ArgoPreprocAV2.process.
 //   BM_BuildSceneRpe/<id>:  the RPE alone (part of BM_BuildScene).
-//   BM_CacheGet/<id>:       SceneDataset::get (tensor views over the mapped shard). Reference:
-//                           AV2Dataset.__getitem__ (pickle load + RPE).
-//   BM_CacheGetTouch/<id>:  get + reading every byte of the scene once (page-cache cost paid).
+//   BM_CacheGet/<id>:       SceneDataset::get (decompress the record) + its RPE (data::scene_rpe,
+//                           what collate adds per scene). Reference: AV2Dataset.__getitem__
+//                           (pickle load + RPE).
 //   BM_CacheGetVerify/<id>: decode with the record checksum checked (the first read of a record
 //                           in a process; BM_CacheGet is every later read).
+//   BM_Loader/workers:W:    data::BatchLoader over a 512-scene epoch of the shared scenes
+//                           (shuffled, flip augmentation on), batch 16 (the paper's per-GPU batch):
+//                           whole collated batches with targets and RPE. workers:0 collates on the
+//                           benchmark's thread, workers:1 on one worker thread while this one
+//                           waits: both are one core's work. Counter scenes_per_s; record_kb is
+//                           the cache's mean stored record.
 // Target (issue): >= 100x faster than the reference medians of docs/simpl-spec.md §9 Table 3
 // (process 178.89 ms, __getitem__ 1.15 ms). Counters: ref_ms and speedup vs the per-scenario
 // reference times below (from docs/simpl-spec.md §9 Table 3, same kind of 2-vCPU machine, 1 thread).
@@ -22,6 +28,8 @@
 #include <vector>
 
 #include "jp/av2/dataset.h"
+#include "jp/data/batch_loader.h"
+#include "jp/data/collate.h"
 #include "jp/data/scene_cache.h"
 #include "jp/data/scene_dataset.h"
 #include "jp/scene/rpe.h"
@@ -134,25 +142,61 @@ void BM_BuildSceneRpe(benchmark::State& state, size_t index) {
   state.counters["tokens"] = s.num_tokens();
 }
 
-void BM_CacheGet(benchmark::State& state, size_t index, double reference_ms, bool touch) {
+void BM_CacheGet(benchmark::State& state, size_t index, double reference_ms) {
   const Fixture& f = fixture();
   for (auto _ : state) {
     auto scene = f.dataset->get(static_cast<int64_t>(index));
-    if (touch) {
-      // Read every byte once (what collate's memcpy does): page faults and memory traffic.
-      uint64_t sum = 0;
-      for (const torch::Tensor* t :
-           {&scene->actors, &scene->lanes, &scene->rpe, &scene->pos_fut, &scene->ang_fut,
-            &scene->vel_fut, &scene->pad_fut, &scene->actor_ctrs, &scene->lane_ctrs}) {
-        const auto* bytes = static_cast<const uint8_t*>(t->data_ptr());
-        const size_t n = t->numel() * t->element_size();
-        for (size_t k = 0; k < n; k += 64) sum += bytes[k];
-      }
-      benchmark::DoNotOptimize(sum);
-    }
+    torch::Tensor rpe = jp::data::scene_rpe(*scene);
     benchmark::DoNotOptimize(scene);
+    benchmark::DoNotOptimize(rpe.data_ptr());
   }
   set_counters(state, reference_ms, f.scenes[index].num_tokens());
+}
+
+void BM_Loader(benchmark::State& state) {
+  const Fixture& f = fixture();
+  jp::data::SceneDatasetOptions options;
+  options.augment = true;
+  options.seed = 1;
+  auto dataset = jp::data::SceneDataset::open(f.cache_dir, options);
+  if (!dataset) {
+    state.SkipWithError(dataset.error().c_str());
+    return;
+  }
+  constexpr int64_t kEpoch = 512, kBatch = 16;
+  std::vector<std::vector<int64_t>> batches;
+  uint64_t mix = 12345;
+  for (int64_t b = 0; b < kEpoch / kBatch; ++b) {
+    std::vector<int64_t> batch;
+    for (int64_t i = 0; i < kBatch; ++i) {
+      mix = mix * 6364136223846793005ull + 1442695040888963407ull;
+      batch.push_back(static_cast<int64_t>((mix >> 33) % static_cast<uint64_t>(dataset->size())));
+    }
+    batches.push_back(std::move(batch));
+  }
+  jp::data::LoaderOptions loader_options;
+  loader_options.workers = static_cast<int>(state.range(0));
+  int64_t scenes = 0;
+  for (auto _ : state) {
+    jp::data::BatchLoader loader(*dataset, batches, loader_options);
+    while (loader.remaining() > 0) {
+      auto batch = loader.next();
+      if (!batch) {
+        state.SkipWithError(batch.error().c_str());
+        return;
+      }
+      scenes += batch->inputs.batch_size();
+      benchmark::DoNotOptimize(batch->inputs.rpe.back().data_ptr());
+    }
+  }
+  state.counters["scenes_per_s"] = benchmark::Counter(static_cast<double>(scenes),
+                                                      benchmark::Counter::kIsRate);
+  uint64_t cache_bytes = 0;
+  for (const auto& entry : fs::directory_iterator(f.cache_dir)) {
+    if (entry.path().extension() == ".jps") cache_bytes += entry.file_size();
+  }
+  state.counters["record_kb"] =
+      static_cast<double>(cache_bytes) / static_cast<double>(dataset->size()) / 1000.0;
 }
 
 // The cost of the record checksum (XXH3-64 over every byte of the record), paid on the first
@@ -160,15 +204,13 @@ void BM_CacheGet(benchmark::State& state, size_t index, double reference_ms, boo
 void BM_CacheGetVerify(benchmark::State& state, size_t index) {
   const Fixture& f = fixture();
   const std::vector<uint8_t> record = jp::data::encode_cache_record(f.scenes[index]);
-  auto owner = std::make_shared<std::vector<uint8_t>>(record);
-  const c10::Storage storage = jp::data::storage_over(owner->data(), owner->size(), owner);
   for (auto _ : state) {
-    auto scene = jp::data::decode_cache_record(storage, 0, owner->size(), "bench", 0, true);
+    auto scene = jp::data::decode_cache_record(record, "bench", 0, true);
     benchmark::DoNotOptimize(scene);
   }
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
-                          static_cast<int64_t>(owner->size()));
-  state.counters["record_kb"] = static_cast<double>(owner->size()) / 1024.0;
+                          static_cast<int64_t>(record.size()));
+  state.counters["record_kb"] = static_cast<double>(record.size()) / 1024.0;
 }
 
 }  // namespace
@@ -187,14 +229,17 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_BuildSceneRpe/" + id).c_str(), BM_BuildSceneRpe, i)
         ->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(("BM_CacheGet/" + id).c_str(), BM_CacheGet, i, ref.getitem, false)
-        ->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(("BM_CacheGetTouch/" + id).c_str(), BM_CacheGet, i, ref.getitem,
-                                 true)
+    benchmark::RegisterBenchmark(("BM_CacheGet/" + id).c_str(), BM_CacheGet, i, ref.getitem)
         ->Unit(benchmark::kMicrosecond);
     benchmark::RegisterBenchmark(("BM_CacheGetVerify/" + id).c_str(), BM_CacheGetVerify, i)
         ->Unit(benchmark::kMicrosecond);
   }
+  benchmark::RegisterBenchmark("BM_Loader", BM_Loader)
+      ->ArgName("workers")
+      ->Arg(0)
+      ->Arg(1)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   std::error_code ec;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "jp/data/pt_export.h"
+#include "jp/data/collate.h"
 #include "jp/data/scene_dataset.h"
 #include "support/run_binary.h"
 #include "support/shared_dir.h"
@@ -172,7 +173,7 @@ TEST(PreprocessCli, CacheIsReadByTheDataLayer) {
     const auto golden = pickle_load_dict(golden_dir() / "scenes" / (scene->scenario_id + ".pt"));
     EXPECT_LE(max_abs_diff(scene->actors, golden.at("ACTORS")), 1e-5);
     EXPECT_LE(max_abs_diff(scene->lanes, golden.at("LANES")), 1e-5);
-    EXPECT_LE(max_abs_diff(scene->rpe, golden.at("RPE")), 1e-5);
+    EXPECT_LE(max_abs_diff(jp::data::scene_rpe(*scene), golden.at("RPE")), 1e-5);
     EXPECT_EQ(scene->has_future, golden.at("TRAJS_POS_FUT").size(1) > 0);
   }
   for (const auto& dir : dirs) EXPECT_TRUE(ids.count(dir.filename().string())) << dir;

@@ -125,7 +125,7 @@ TEST(DataGolden, CacheDatasetAndCollateReproduceTheReferenceTensors) {
     expect_close("cache:lane_vecs", g.at("lane_vecs"), scene->lane_vecs);
     expect_close("cache:ACTORS", g.at("ACTORS"), scene->actors);
     expect_close("cache:LANES", g.at("LANES"), scene->lanes);
-    expect_close("cache:RPE", g.at("RPE"), scene->rpe);
+    expect_close("cache:RPE", g.at("RPE"), scene_rpe(*scene));
     expect_close("cache:TRAJS_POS_FUT", g.at("TRAJS_POS_FUT"), scene->pos_fut);
     expect_close("cache:TRAJS_ANG_FUT", g.at("TRAJS_ANG_FUT"), scene->ang_fut);
     expect_close("cache:TRAJS_VEL_FUT", g.at("TRAJS_VEL_FUT"), scene->vel_fut);

@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "jp/core/file_util.h"
+#include "jp/data/batch_loader.h"
 #include "jp/data/collate.h"
 #include "jp/data/flip_augmentation.h"
 #include "jp/data/scene_cache.h"
@@ -62,7 +63,7 @@ bool bitwise_equal(const torch::Tensor& a, const torch::Tensor& b) {
 
 #define JP_FOR_EACH_TENSOR(X)                                                            \
   X(orig)                                                                                \
-  X(rot) X(actor_ctrs) X(actor_vecs) X(lane_ctrs) X(lane_vecs) X(actors) X(lanes) X(rpe) \
+  X(rot) X(actor_ctrs) X(actor_vecs) X(lane_ctrs) X(lane_vecs) X(actors) X(lanes)         \
       X(pos_fut) X(ang_fut) X(vel_fut) X(pad_fut) X(train_mask) X(yaw_loss_mask)         \
           X(lane_token_segment)
 
@@ -110,15 +111,28 @@ TEST(FlipAugmentation, MatchesTheReferenceOrderAndIsAnInvolution) {
   expect_value_equal(flipped, to_scene_tensors(reference_flip(scene)));
   // Twice = identity, bit for bit, on every field.
   expect_bitwise_equal(flip_vertical(flipped), original);
-  // The flipped RPE is the RPE of the flipped geometry.
+  // The RPE collate derives from the flipped geometry (as the reference, which flips before
+  // deriving its inputs) is the original's with its sine channels negated: the same values (a
+  // zero may differ in sign), and scene_rpe is compute_rpe of the flipped geometry bit for bit.
+  const torch::Tensor rpe = scene_rpe(original);
+  const torch::Tensor flipped_rpe = scene_rpe(flipped);
+  torch::Tensor negated = rpe.clone();
+  negated[scene::kRpeSinHeading].neg_();
+  negated[scene::kRpeSinBearing].neg_();
+  EXPECT_TRUE(torch::equal(flipped_rpe, negated));
   const torch::Tensor ctrs = torch::cat({flipped.actor_ctrs, flipped.lane_ctrs}).contiguous();
   const torch::Tensor vecs = torch::cat({flipped.actor_vecs, flipped.lane_vecs}).contiguous();
-  torch::Tensor rpe = torch::empty_like(flipped.rpe);
+  torch::Tensor direct = torch::empty_like(flipped_rpe);
   scene::compute_rpe({ctrs.data_ptr<float>(), static_cast<size_t>(ctrs.numel())},
                      {vecs.data_ptr<float>(), static_cast<size_t>(vecs.numel())},
-                     rpe.data_ptr<float>());
-  EXPECT_TRUE(torch::equal(rpe, flipped.rpe));
-  EXPECT_FALSE(torch::equal(rpe, original.rpe));
+                     direct.data_ptr<float>());
+  EXPECT_TRUE(bitwise_equal(flipped_rpe, direct));
+  EXPECT_FALSE(torch::equal(flipped_rpe, rpe));
+  // And the RPE of an unflipped scene is the one scene building stored, bit for bit.
+  EXPECT_TRUE(bitwise_equal(
+      rpe, torch::from_blob(const_cast<float*>(scene.rpe.data()),
+                            {scene::kRpeChannels, original.num_tokens(), original.num_tokens()},
+                            torch::kFloat32)));
   // Untouched: frames and masks; left/right neighbour flags swapped.
   EXPECT_TRUE(bitwise_equal(flipped.orig, original.orig));
   EXPECT_TRUE(bitwise_equal(flipped.rot, original.rot));
@@ -173,8 +187,11 @@ TEST(Collate, ConcatenatesInSceneOrderAndOwnsItsTensors) {
             (std::vector<int64_t>{na0 + na1, scene::kActorChannels, scene::kDefaultActorSteps}));
   EXPECT_TRUE(torch::equal(batch.inputs.actors.narrow(0, na0, na1), scenes[1].actors));
   EXPECT_TRUE(torch::equal(batch.inputs.lanes.narrow(0, 0, nl0), scenes[0].lanes));
-  EXPECT_TRUE(torch::equal(batch.inputs.rpe[1], scenes[1].rpe));
-  EXPECT_NE(batch.inputs.rpe[1].data_ptr(), scenes[1].rpe.data_ptr());
+  const scene::SimplScene built1 = synthetic_scene(1);
+  const int64_t n1 = scenes[1].num_tokens();
+  EXPECT_TRUE(bitwise_equal(
+      batch.inputs.rpe[1], torch::from_blob(const_cast<float*>(built1.rpe.data()),
+                                            {scene::kRpeChannels, n1, n1}, torch::kFloat32)));
   EXPECT_EQ(batch.targets.has_fut.scalar_type(), torch::kBool);
   EXPECT_EQ(batch.targets.pos_fut.sizes(), (std::vector<int64_t>{na0 + na1, 60, 2}));
   EXPECT_TRUE(torch::equal(batch.targets.pos_fut.narrow(0, 0, na0), scenes[0].pos_fut));
@@ -320,9 +337,7 @@ TEST(SceneCache, CorruptRecordsAreErrorsNotCrashes) {
   std::vector<uint8_t> bytes = encode_cache_record(scene);
   // The structural checks, with the checksum off (it would catch each of these first).
   const auto decode = [](const std::vector<uint8_t>& data, size_t size, int64_t record) {
-    auto owner = std::make_shared<std::vector<uint8_t>>(data);
-    return decode_cache_record(storage_over(owner->data(), owner->size(), owner), 0, size, "rec",
-                               record, /*verify=*/false);
+    return decode_cache_record({data.data(), size}, "rec", record, /*verify=*/false);
   };
   auto ok = decode(bytes, bytes.size(), 0);
   ASSERT_TRUE(ok) << ok.error();
@@ -335,11 +350,28 @@ TEST(SceneCache, CorruptRecordsAreErrorsNotCrashes) {
   const int32_t huge_actors = 1 << 25;
   std::memcpy(bad.data() + 16, &huge_actors, 4);
   EXPECT_FALSE(decode(bad, bad.size(), 2));
+  // The compressed frame: damaged, or holding other sizes than the header's.
   bad = bytes;
-  std::memcpy(bad.data() + 64, "\xff\xff\xff\x7f", 4);  // scenario id length past the meta
+  bad.resize(bad.size() - 8);  // a frame cut short, its header's size adjusted to match
+  const uint64_t stored_bytes = bad.size();
+  std::memcpy(bad.data() + 56, &stored_bytes, 8);
   auto r3 = decode(bad, bad.size(), 3);
   ASSERT_FALSE(r3);
-  EXPECT_NE(r3.error().find("corrupt record meta"), std::string::npos) << r3.error();
+  EXPECT_NE(r3.error().find("rec: record 3: corrupt compressed data"), std::string::npos)
+      << r3.error();
+  bad = bytes;
+  uint32_t meta_bytes = 0;
+  std::memcpy(&meta_bytes, bad.data() + 4, 4);
+  meta_bytes += 64;  // a layout 64 bytes longer than the frame holds
+  std::memcpy(bad.data() + 4, &meta_bytes, 4);
+  uint64_t record_bytes = 0;
+  std::memcpy(&record_bytes, bad.data() + 8, 8);
+  record_bytes += 64;
+  std::memcpy(bad.data() + 8, &record_bytes, 8);
+  auto r4 = decode(bad, bad.size(), 4);
+  ASSERT_FALSE(r4);
+  EXPECT_NE(r4.error().find("compressed data does not hold the record"), std::string::npos)
+      << r4.error();
 }
 
 // Every record carries a checksum: one flipped bit anywhere in it (header fields, meta data,
@@ -349,9 +381,7 @@ TEST(SceneCache, ChecksumCatchesEveryFlippedBit) {
   const std::vector<uint8_t> bytes = encode_cache_record(synthetic_scene(0));
   ASSERT_TRUE(verify_cache_record(bytes.data(), bytes.size()));
   const auto decode = [](const std::vector<uint8_t>& data) {
-    auto owner = std::make_shared<std::vector<uint8_t>>(data);
-    return decode_cache_record(storage_over(owner->data(), owner->size(), owner), 0, owner->size(),
-                               "rec", 7);
+    return decode_cache_record(data, "rec", 7);
   };
   int checked = 0;
   for (size_t at = 0; at < bytes.size(); at += std::max<size_t>(1, bytes.size() / 997)) {
@@ -385,7 +415,7 @@ TEST(SceneCache, AFlippedBitInAShardFailsEveryReadOfThatRecord) {
   const fs::path dir = write_cache({synthetic_scene(0), synthetic_scene(1)});
   const fs::path shard = dir / "shard_00000.jps";
   std::vector<uint8_t> bytes = jp::read_file_bytes(shard).value();
-  bytes[bytes.size() - 200] ^= 0x10;  // inside the last record's arrays
+  bytes[bytes.size() - 200] ^= 0x10;  // inside the last record's compressed arrays
   ASSERT_TRUE(jp::write_file_atomic(shard, bytes));
   auto dataset = SceneDataset::open(dir);
   ASSERT_TRUE(dataset) << dataset.error();
@@ -395,6 +425,75 @@ TEST(SceneCache, AFlippedBitInAShardFailsEveryReadOfThatRecord) {
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.error().find(shard.string() + ": record 1: checksum mismatch"), std::string::npos)
         << bad.error();
+  }
+}
+
+LoaderOptions loader_options(int workers, int prefetch) {
+  LoaderOptions options;
+  options.workers = workers;
+  options.prefetch = prefetch;
+  return options;
+}
+
+// The loader hands out exactly the batches the dataset collates, in order, whatever the number of
+// workers, with at most workers x prefetch batches held; an unreadable batch is an error in its
+// place and the following batches still come.
+TEST(BatchLoader, SameBatchesInOrderForAnyWorkerCountWithBoundedMemory) {
+  std::vector<scene::SimplScene> scenes;
+  for (int i = 0; i < 9; ++i) scenes.push_back(synthetic_scene(i));
+  const fs::path dir = write_cache(scenes, /*per_shard=*/4);
+  SceneDatasetOptions augment;
+  augment.augment = true;
+  augment.flip.probability = 0.5;
+  augment.seed = 3;
+  auto dataset = SceneDataset::open(dir, augment);
+  ASSERT_TRUE(dataset) << dataset.error();
+  dataset->set_epoch(2);
+  const std::vector<std::vector<int64_t>> batches = {{0, 1}, {8, 2, 5}, {3}, {4, 6, 7}, {1, 8},
+                                                     {0},    {2, 3},    {5, 4}, {7, 6}, {8}};
+  for (const int workers : {0, 1, 3}) {
+    SCOPED_TRACE("workers " + std::to_string(workers));
+    BatchLoader loader(*dataset, batches, loader_options(workers, 2));
+    ASSERT_EQ(loader.size(), 10);
+    for (size_t k = 0; k < batches.size(); ++k) {
+      auto got = loader.next();
+      ASSERT_TRUE(got) << got.error();
+      auto expected = dataset->collate_with_targets(batches[k]);
+      ASSERT_TRUE(expected);
+      EXPECT_EQ(got->targets.scenario_ids, expected->targets.scenario_ids);
+      EXPECT_TRUE(bitwise_equal(got->inputs.actors, expected->inputs.actors));
+      EXPECT_TRUE(bitwise_equal(got->inputs.lanes, expected->inputs.lanes));
+      ASSERT_EQ(got->inputs.rpe.size(), expected->inputs.rpe.size());
+      for (size_t b = 0; b < got->inputs.rpe.size(); ++b) {
+        EXPECT_TRUE(bitwise_equal(got->inputs.rpe[b], expected->inputs.rpe[b]));
+      }
+      EXPECT_TRUE(bitwise_equal(got->targets.pos_fut, expected->targets.pos_fut));
+      EXPECT_TRUE(bitwise_equal(got->targets.actor_vecs, expected->targets.actor_vecs));
+    }
+    EXPECT_EQ(loader.remaining(), 0);
+    EXPECT_GE(loader.peak_in_flight(), 1);
+    EXPECT_LE(loader.peak_in_flight(), std::max(1, workers * 2));
+  }
+  // Stopping early (an interrupted epoch) joins the workers without taking every batch.
+  {
+    BatchLoader loader(*dataset, batches, loader_options(2, 1));
+    EXPECT_TRUE(loader.next());
+  }
+  // A corrupt record: its batch is the error naming shard and record, the next batch is fine.
+  const fs::path shard = dir / "shard_00001.jps";
+  std::vector<uint8_t> bytes = jp::read_file_bytes(shard).value();
+  bytes[bytes.size() - 100] ^= 0x10;  // inside the shard's last record (scene 7)
+  ASSERT_TRUE(jp::write_file_atomic(shard, bytes));
+  auto damaged = SceneDataset::open(dir);
+  ASSERT_TRUE(damaged) << damaged.error();
+  for (const int workers : {0, 2}) {
+    BatchLoader loader(*damaged, {{0, 1}, {6, 7}, {2}}, loader_options(workers, 2));
+    EXPECT_TRUE(loader.next());
+    auto bad = loader.next();
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().find("shard_00001.jps: record 3: checksum mismatch"), std::string::npos)
+        << bad.error();
+    EXPECT_TRUE(loader.next());
   }
 }
 

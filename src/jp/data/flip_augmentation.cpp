@@ -43,7 +43,6 @@ SceneTensors flip_vertical(const SceneTensors& scene, const FlipOptions& options
   if (options.swap_cross_marks) {
     swap_channels(out.lanes, 2, kLaneCrossLeft, kLaneCrossRight, kNumMarkClasses);
   }
-  out.rpe = negated(scene.rpe, 0, {kRpeSinHeading, kRpeSinBearing});
   out.pos_fut = negated(scene.pos_fut, 2, {1});
   out.ang_fut = negated(scene.ang_fut, 2, {1});
   out.vel_fut = negated(scene.vel_fut, 2, {1});

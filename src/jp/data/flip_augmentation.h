@@ -19,8 +19,9 @@ struct FlipOptions {
 // The flipped scene, out of place (inputs may be read-only cache views). Flipped, as in the
 // reference (which flips before deriving the inputs; the derived values are identical): the y of
 // actor/lane ctrs and vecs, of ACTORS dy and vy, of LANES node ctr/vec y, of the future positions
-// and velocities; headings are negated (sin channels); has_left/has_right are swapped; the RPE
-// sine channels are negated, which equals the RPE of the flipped geometry bit for bit.
+// and velocities; headings are negated (sin channels); has_left/has_right are swapped. The RPE that
+// collate derives from the flipped geometry is the original's with its sine channels negated, bit
+// for bit (tested).
 // Not touched: orig, rot, masks, types, cross_left/cross_right (unless swap_cross_marks).
 SceneTensors flip_vertical(const SceneTensors& scene, const FlipOptions& options = {});
 

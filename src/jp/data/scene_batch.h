@@ -17,7 +17,7 @@ struct SceneBatch {
   std::vector<int64_t> num_lanes;   // per scene N_l (consecutive rows of `lanes`)
 
   int64_t batch_size() const { return static_cast<int64_t>(num_actors.size()); }
-  // Moves every tensor to `device` (one copy per tensor).
+  // Moves every tensor to `device` (one copy per tensor; non-blocking to a GPU).
   SceneBatch to(const torch::Device& device) const;
 };
 

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <xxhash.h>
+#include <zstd.h>
 
 #include "jp/core/dir_lock.h"
 #include "jp/core/file_util.h"
@@ -25,6 +26,10 @@ namespace {
 constexpr size_t kAlign = 64;
 constexpr char kShardMagic[8] = {'J', 'P', 'S', 'C', 'A', 'C', 'H', 'E'};
 constexpr char kRecordMagic[4] = {'J', 'P', 'S', 'R'};
+// Fast to write and to read (about 1 GB/s decompression per core); levels above 1 save ~2 %.
+constexpr int kRecordZstdLevel = 1;
+// A record larger than this is corrupt (a real scene's is about 0.2 MB decompressed).
+constexpr uint64_t kMaxRecordBytes = uint64_t{1} << 30;
 
 struct ShardHeader {
   char magic[8];
@@ -49,9 +54,9 @@ struct RecordHeader {
   int32_t lane_nodes;
   uint32_t has_future;
   uint32_t num_scored;
-  uint8_t reserved0[4];
+  uint32_t future_valid;  // (actor, step) pairs of the future that exist (pad_fut != 0)
   uint64_t checksum;  // record_checksum(): XXH3-64 of the header before it and all bytes after it
-  uint8_t reserved[8];
+  uint64_t stored_bytes;  // on disk: this header + the zstd frame of the bytes after it
 };
 static_assert(sizeof(RecordHeader) == 64);
 static_assert(offsetof(RecordHeader, checksum) == 48);
@@ -84,7 +89,6 @@ enum SectionId {
   kLaneVecs,
   kActors,
   kLanes,
-  kRpe,
   kPosFut,
   kAngFut,
   kVelFut,
@@ -108,7 +112,6 @@ struct RecordLayout {
 RecordLayout record_layout(int64_t na, int64_t nl, int64_t history, int64_t future, int64_t nodes,
                            size_t meta_bytes) {
   using namespace scene;
-  const int64_t n = na + nl;
   const std::array<size_t, kNumSections> bytes = {
       2 * 4,
       4 * 4,
@@ -118,7 +121,6 @@ RecordLayout record_layout(int64_t na, int64_t nl, int64_t history, int64_t futu
       static_cast<size_t>(nl * 2 * 4),
       static_cast<size_t>(na * kActorChannels * history * 4),
       static_cast<size_t>(nl * nodes * kLaneChannels * 4),
-      static_cast<size_t>(kRpeChannels * n * n * 4),
       static_cast<size_t>(na * future * 2 * 4),
       static_cast<size_t>(na * future * 2 * 4),
       static_cast<size_t>(na * future * 2 * 4),
@@ -211,7 +213,7 @@ std::string shard_file_name(int64_t shard) {
 
 std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   using namespace scene;
-  const int64_t na = s.num_actors, nl = s.num_lanes, n = s.num_tokens();
+  const int64_t na = s.num_actors, nl = s.num_lanes;
   const int64_t H = s.num_history_steps, F = s.num_future_steps, P = s.lane_nodes;
   const int64_t T = s.num_steps, obs = s.obs_steps;
 
@@ -243,6 +245,11 @@ std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   header.lane_nodes = static_cast<int32_t>(P);
   header.has_future = s.has_future ? 1 : 0;
   header.num_scored = static_cast<uint32_t>(s.scored_actor_indices.size());
+  uint64_t future_valid = 0;
+  for (int64_t a = 0; a < na; ++a) {
+    for (int64_t t = obs; t < T; ++t) future_valid += s.has_flags[a * T + t] != 0;
+  }
+  header.future_valid = static_cast<uint32_t>(future_valid);
   if (!meta.empty()) std::memcpy(out.data() + sizeof(header), meta.data(), meta.size());
 
   const auto& sec = layout.sections;
@@ -254,8 +261,6 @@ std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   put_section(out, sec[kLaneVecs], s.lane_vecs_S.data(), s.lane_vecs_S.size());
   put_section(out, sec[kActors], s.actor_features.data(), s.actor_features.size());
   put_section(out, sec[kLanes], s.lane_features.data(), s.lane_features.size());
-  JP_CHECK(s.rpe.size() == static_cast<size_t>(kRpeChannels * n * n), "cache record: rpe size");
-  put_section(out, sec[kRpe], s.rpe.data(), s.rpe.size());
   // Future steps [obs, T) of the [N_a, T, C] arrays.
   const auto put_future = [&](const Section& section, const auto* src, int64_t channels) {
     using T_elem = std::remove_cv_t<std::remove_pointer_t<decltype(src)>>;
@@ -273,20 +278,24 @@ std::vector<uint8_t> encode_cache_record(const scene::SimplScene& s) {
   put_section(out, sec[kYawLossMask], s.yaw_loss_mask.data(), s.yaw_loss_mask.size());
   put_section(out, sec[kLaneTokenSegment], s.lane_token_segment.data(),
               s.lane_token_segment.size());
-  // The header last, with the checksum over everything else.
-  std::memcpy(out.data(), &header, sizeof(header));
-  header.checksum = record_checksum(out.data(), out.size());
-  std::memcpy(out.data(), &header, sizeof(header));
-  return out;
+  // Stored: the header, then one zstd frame of every byte after it (the record's layout as
+  // decode sees it once decompressed); the checksum over the stored bytes, header included.
+  const size_t payload = out.size() - sizeof(RecordHeader);
+  std::vector<uint8_t> stored(sizeof(RecordHeader) + ZSTD_compressBound(payload));
+  const size_t packed = ZSTD_compress(stored.data() + sizeof(RecordHeader),
+                                      stored.size() - sizeof(RecordHeader),
+                                      out.data() + sizeof(RecordHeader), payload,
+                                      kRecordZstdLevel);
+  JP_CHECK(!ZSTD_isError(packed), "cache record: zstd: ", ZSTD_getErrorName(packed));
+  stored.resize(sizeof(RecordHeader) + packed);
+  header.stored_bytes = stored.size();
+  std::memcpy(stored.data(), &header, sizeof(header));
+  header.checksum = record_checksum(stored.data(), stored.size());
+  std::memcpy(stored.data(), &header, sizeof(header));
+  return stored;
 }
 
 namespace {
-
-struct StorageOwner {
-  std::shared_ptr<const void> owner;
-};
-
-void release_storage_owner(void* context) { delete static_cast<StorageOwner*>(context); }
 
 // A tensor of `sizes` (contiguous) at byte `offset` of `storage`: one TensorImpl, no copy.
 torch::Tensor storage_view(const c10::Storage& storage, size_t offset, torch::Dtype dtype,
@@ -301,14 +310,6 @@ torch::Tensor storage_view(const c10::Storage& storage, size_t offset, torch::Dt
 
 }  // namespace
 
-c10::Storage storage_over(const uint8_t* data, size_t size, std::shared_ptr<const void> owner) {
-  auto* context = new StorageOwner{std::move(owner)};
-  c10::DataPtr data_ptr(const_cast<uint8_t*>(data), context, &release_storage_owner,
-                        c10::Device(c10::DeviceType::CPU));
-  return c10::Storage(c10::Storage::use_byte_size_t(), size, std::move(data_ptr),
-                      /*allocator=*/nullptr, /*resizable=*/false);
-}
-
 bool verify_cache_record(const uint8_t* record, size_t size) {
   if (size < sizeof(RecordHeader)) return false;
   RecordHeader header;
@@ -316,36 +317,52 @@ bool verify_cache_record(const uint8_t* record, size_t size) {
   return header.checksum == record_checksum(record, size);
 }
 
-Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t offset, size_t size,
-                                           std::string_view what, int64_t record, bool verify) {
+Expected<SceneTensors> decode_cache_record(std::span<const uint8_t> stored, std::string_view what,
+                                           int64_t record, bool verify) {
   using namespace scene;
   const auto fail = [&](const std::string& cause) {
     return Error{std::string(what) + ": record " + std::to_string(record) + ": " + cause};
   };
-  JP_CHECK(offset <= bytes.nbytes() && size <= bytes.nbytes() - offset,
-           "decode_cache_record: range outside the storage");
-  const uint8_t* data = static_cast<const uint8_t*>(bytes.data()) + offset;
+  const uint8_t* stored_data = stored.data();
+  const size_t size = stored.size();
   if (size < sizeof(RecordHeader)) return fail("record shorter than its header");
   RecordHeader header;
-  std::memcpy(&header, data, sizeof(header));
+  std::memcpy(&header, stored_data, sizeof(header));
   if (std::memcmp(header.magic, kRecordMagic, 4) != 0) return fail("bad record magic");
-  if (header.record_bytes != size) {
+  if (header.stored_bytes != size) {
     return fail("record size " + std::to_string(size) + " disagrees with its header (" +
-                std::to_string(header.record_bytes) + ")");
+                std::to_string(header.stored_bytes) + ")");
   }
   const int64_t na = header.num_actors, nl = header.num_lanes, H = header.history_steps;
   const int64_t F = header.future_steps, P = header.lane_nodes;
   if (na < 1 || nl < 0 || H < 1 || F < 0 || P < 1 || na > (1 << 20) || nl > (1 << 20) || H > 1000 ||
       F > 1000 || P > 1000 || header.num_scored > static_cast<uint32_t>(na) ||
-      header.meta_bytes > size) {
+      header.record_bytes > kMaxRecordBytes || header.meta_bytes > header.record_bytes) {
     return fail("implausible record dimensions");
   }
   const RecordLayout layout = record_layout(na, nl, H, F, P, header.meta_bytes);
-  if (layout.total != size) return fail("record size disagrees with its dimensions");
-  if (verify && header.checksum != record_checksum(data, size)) {
+  if (layout.total != header.record_bytes) return fail("record size disagrees with its dimensions");
+  if (verify && header.checksum != record_checksum(stored_data, size)) {
     return fail("checksum mismatch (the record's bytes changed since it was written: a corrupt "
                 "disk or copy; re-run `jointpred preprocess`)");
   }
+  // One owned buffer holds the decompressed record; every tensor of the scene views it.
+  const size_t payload = layout.total - sizeof(RecordHeader);
+  const uint8_t* frame = stored_data + sizeof(RecordHeader);
+  const size_t frame_bytes = size - sizeof(RecordHeader);
+  if (ZSTD_getFrameContentSize(frame, frame_bytes) != payload) {
+    return fail("compressed data does not hold the record's " + std::to_string(payload) + " bytes");
+  }
+  torch::Tensor buffer = torch::empty({static_cast<int64_t>(layout.total)}, torch::kUInt8);
+  uint8_t* data = buffer.data_ptr<uint8_t>();
+  std::memcpy(data, &header, sizeof(header));
+  const size_t unpacked = ZSTD_decompress(data + sizeof(RecordHeader), payload, frame, frame_bytes);
+  if (ZSTD_isError(unpacked) || unpacked != payload) {
+    return fail(std::string("corrupt compressed data (") +
+                (ZSTD_isError(unpacked) ? ZSTD_getErrorName(unpacked) : "short frame") + ")");
+  }
+  const c10::Storage& bytes = buffer.storage();
+  const size_t offset = 0;
 
   SceneTensors out;
   out.has_future = header.has_future != 0;
@@ -375,7 +392,6 @@ Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t off
   const auto view = [&](SectionId id, std::initializer_list<int64_t> sizes, torch::Dtype dtype) {
     return storage_view(bytes, offset + sec[id].offset, dtype, sizes);
   };
-  const int64_t n = na + nl;
   out.orig = view(kOrig, {2}, torch::kFloat32);
   out.rot = view(kRot, {2, 2}, torch::kFloat32);
   out.actor_ctrs = view(kActorCtrs, {na, 2}, torch::kFloat32);
@@ -384,7 +400,6 @@ Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t off
   out.lane_vecs = view(kLaneVecs, {nl, 2}, torch::kFloat32);
   out.actors = view(kActors, {na, kActorChannels, H}, torch::kFloat32);
   out.lanes = view(kLanes, {nl, P, kLaneChannels}, torch::kFloat32);
-  out.rpe = view(kRpe, {kRpeChannels, n, n}, torch::kFloat32);
   out.pos_fut = view(kPosFut, {na, F, 2}, torch::kFloat32);
   out.ang_fut = view(kAngFut, {na, F, 2}, torch::kFloat32);
   out.vel_fut = view(kVelFut, {na, F, 2}, torch::kFloat32);
@@ -445,9 +460,18 @@ Expected<CacheShard> CacheShard::open(const std::filesystem::path& path,
   shard.options_hash_ = header.options_hash;
   shard.name_ = path.string();
   shard.verified_ = std::make_shared<std::vector<std::atomic<uint8_t>>>(header.num_records);
-  shard.storage_ = storage_over(file->data(), file->size(), file);
   shard.file_ = std::move(file);
   return shard;
+}
+
+int64_t CacheShard::future_valid(int64_t index) const {
+  JP_CHECK(index >= 0 && index < num_records(), "CacheShard::future_valid: index ", index,
+           " out of range [0, ", num_records(), ")");
+  const auto [offset, bytes] = index_[index];
+  if (bytes < sizeof(RecordHeader)) return 0;
+  RecordHeader header;
+  std::memcpy(&header, file_->data() + offset, sizeof(header));
+  return header.future_valid;
 }
 
 Expected<SceneTensors> CacheShard::record(int64_t index) const {
@@ -458,7 +482,7 @@ Expected<SceneTensors> CacheShard::record(int64_t index) const {
   // after the first reads verified records); a failure is returned every time.
   std::atomic<uint8_t>& verified = (*verified_)[static_cast<size_t>(index)];
   const bool verify = verified.load(std::memory_order_acquire) == 0;
-  auto decoded = decode_cache_record(storage_, offset, bytes, name_, index, verify);
+  auto decoded = decode_cache_record({file_->data() + offset, bytes}, name_, index, verify);
   if (decoded && verify) verified.store(1, std::memory_order_release);
   return decoded;
 }

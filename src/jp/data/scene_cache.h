@@ -2,33 +2,41 @@
 // memory-mapped binary files.
 //
 // Why sharded + mmap, not one file per scenario: AV2 train has ~200k scenarios; one file each
-// costs an open/read/close per sample (~10-30 us of syscalls and a copy of every byte) and
-// 200k inodes. A shard holds up to `scenes_per_shard` consecutive scenarios; the dataset maps
-// every shard once at open, and get(i) wraps the record's arrays as tensors that view the
-// mapping: no read, no copy, no parse beyond a few strings (the bytes are touched only when
-// used, e.g. by collate's single memcpy). Shards are written whole with jp::write_file_atomic,
-// so a reader never sees a partial shard; the manifest is written last, so an interrupted run
-// never looks like a complete cache.
+// costs an open/read/close per sample (~10-30 us of syscalls) and 200k inodes. A shard holds up
+// to `scenes_per_shard` consecutive scenarios; the dataset maps every shard once at open, and
+// get(i) decompresses the record's one zstd frame into one owned buffer that all of the scene's
+// tensors view (no parse beyond a few strings). Shards are written whole with
+// jp::write_file_atomic, so a reader never sees a partial shard; the manifest is written last, so
+// an interrupted run never looks like a complete cache.
 //
-// Layout (all integers little-endian, every section 64-byte aligned):
+// Why no RPE and why compressed: the [5, N, N] RPE was 73 % of a real scene's record (436 KB of
+// ~600 KB; AV2's ~200,000 training scenarios would need ~87 GB). It is a pure function of the
+// stored token centres and headings, so collate computes it (as the reference's collate_fn does;
+// ~10-20 us per real scene, bit-identical to the stored one). What remains (~160 KB per real
+// scene: one-hot channels, zero padding) compresses about 3x with zstd level 1, to ~55 KB.
+//
+// Layout (all integers little-endian):
 //   <dir>/manifest.json       format, format_version, options_hash (hex), scene_options (text),
 //                             num_scenes, shards [{file, num_records}], skipped [{scenario_id,
 //                             reason}]
 //   <dir>/shard_NNNNN.jps     ShardHeader (64 B) | index: num_records x {u64 offset, u64 bytes}
 //                             | records
-//   record                    RecordHeader (64 B) | meta (ids, categories, scored indices)
+//   stored record             RecordHeader (64 B) | one zstd frame of the record after its header
+//   record (decompressed, every section 64-byte aligned)
+//                             RecordHeader (64 B) | meta (ids, categories, scored indices)
 //                             | f32 orig[2] rot[4] actor_ctrs[Na,2] actor_vecs[Na,2]
 //                               lane_ctrs[Nl,2] lane_vecs[Nl,2] actors[Na,14,H] lanes[Nl,P,16]
-//                               rpe[5,N,N] pos_fut[Na,F,2] ang_fut[Na,F,2] vel_fut[Na,F,2]
+//                               pos_fut[Na,F,2] ang_fut[Na,F,2] vel_fut[Na,F,2]
 //                             | i16 pad_fut[Na,F] | u8 train_mask[Na] yaw_loss_mask[Na]
 //                             | i64 lane_token_segment[Nl]
-// Every record header holds an XXH3-64 checksum of the record (header fields and all array
-// bytes), verified the first time a process reads the record: a flipped bit anywhere in a
-// record's data is an error naming the shard and the record, never silently wrong numbers.
+// Every record header holds an XXH3-64 checksum of the stored record (header fields and the
+// compressed bytes), verified the first time a process reads the record: a flipped bit anywhere
+// in a record is an error naming the shard and the record, never silently wrong numbers.
 // A writer holds DirLock on the cache folder: a second concurrent writer is refused.
 // A reader rejects: another magic, another format version or options hash (stale cache, with a
 // message saying so), a file shorter than its header says (truncated), an index or record that
-// points outside the file, a record whose sizes disagree with its dimensions.
+// points outside the file, a record whose sizes disagree with its dimensions or whose compressed
+// bytes do not decompress to exactly those sizes.
 #pragma once
 
 #include <atomic>
@@ -37,6 +45,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -51,7 +60,8 @@
 namespace jp::data {
 
 // 2: every record carries an XXH3-64 checksum, verified on its first read.
-inline constexpr uint32_t kCacheFormatVersion = 2;
+// 3: no RPE (collate computes it, as the reference's collate does); records zstd-compressed.
+inline constexpr uint32_t kCacheFormatVersion = 3;
 inline constexpr char kCacheManifestName[] = "manifest.json";
 
 // The cache key of the scene options: SceneOptions::hash() (every field that changes the data).
@@ -70,13 +80,15 @@ class CacheShard {
   int64_t num_records() const { return static_cast<int64_t>(index_.size()); }
   uint64_t options_hash() const { return options_hash_; }
   const std::filesystem::path& path() const { return file_->path(); }
-  // The record as tensors that view the mapping (read-only memory: never modify them in place;
-  // clone() to own). Errors name the file and the record.
+  // The record as tensors over one freshly decompressed buffer (the scene owns it). Errors name
+  // the file and the record. Thread-safe.
   Expected<SceneTensors> record(int64_t index) const;
+  // How many (actor, future step) pairs of the record exist, from its header alone (no
+  // decompression, no checksum: record() checks the record when it is read).
+  int64_t future_valid(int64_t index) const;
 
  private:
   std::shared_ptr<const MappedFile> file_;
-  c10::Storage storage_;  // the whole mapping, shared by every tensor of every record
   std::string name_;      // file name for errors
   std::vector<std::pair<uint64_t, uint64_t>> index_;  // (offset, bytes)
   uint64_t options_hash_ = 0;
@@ -84,16 +96,11 @@ class CacheShard {
   std::shared_ptr<std::vector<std::atomic<uint8_t>>> verified_;
 };
 
-// A CPU byte storage over [data, data + size) that keeps `owner` alive as long as any tensor
-// uses it (one per mapped shard; tensors of a record share it, no per-tensor deleter).
-c10::Storage storage_over(const uint8_t* data, size_t size, std::shared_ptr<const void> owner);
-
-// Decodes the record at [offset, offset + size) of `bytes`; the tensors view the storage.
-// Errors are prefixed with `what` (e.g. "shard_00003.jps") and the record number. `verify`
-// checks the record's checksum first.
-Expected<SceneTensors> decode_cache_record(const c10::Storage& bytes, size_t offset, size_t size,
-                                           std::string_view what, int64_t record = 0,
-                                           bool verify = true);
+// Decodes one stored record (header + zstd frame, as CacheShard's index points at it) into
+// tensors that view one owned buffer. Errors are prefixed with `what` (e.g. "shard_00003.jps")
+// and the record number. `verify` checks the record's checksum first.
+Expected<SceneTensors> decode_cache_record(std::span<const uint8_t> stored, std::string_view what,
+                                           int64_t record = 0, bool verify = true);
 // True when the record's checksum matches its bytes (benchmarks measure this cost alone).
 bool verify_cache_record(const uint8_t* record, size_t size);
 

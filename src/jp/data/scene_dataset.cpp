@@ -97,6 +97,13 @@ Expected<SceneTensors> SceneDataset::get(int64_t index) const {
   return scene;
 }
 
+bool SceneDataset::has_future_steps(int64_t index) const {
+  JP_CHECK(index >= 0 && index < size(), "SceneDataset::has_future_steps: index ", index,
+           " out of range [0, ", size(), ")");
+  const auto [shard, record] = records_[index];
+  return shards_[shard].future_valid(record) > 0;
+}
+
 Expected<std::vector<SceneTensors>> SceneDataset::get_many(std::span<const int64_t> indices) const {
   std::vector<SceneTensors> scenes;
   scenes.reserve(indices.size());
@@ -117,9 +124,10 @@ Expected<SceneTargets> SceneDataset::collate_targets(std::span<const int64_t> in
   return data::collate_targets(scenes);
 }
 
-Expected<CollatedBatch> SceneDataset::collate_with_targets(std::span<const int64_t> indices) const {
+Expected<CollatedBatch> SceneDataset::collate_with_targets(std::span<const int64_t> indices,
+                                                           const CollateOptions& options) const {
   JP_ASSIGN_OR_RETURN(std::vector<SceneTensors> scenes, get_many(indices));
-  return data::collate(scenes);
+  return data::collate(scenes, options);
 }
 
 }  // namespace jp::data

@@ -1,6 +1,7 @@
 // An indexable dataset over a preprocessing cache (scene_cache.h): size(), get(i) -> scene
 // tensors, collate(indices) -> SceneBatch (+ SceneTargets for the loss). Opening maps every
-// shard once; get(i) is a few tensor headers over the mapped bytes (no read, no copy).
+// shard once; get(i) decompresses one record. Every const member is safe to call from several
+// threads at once (batch_loader.h does); set_epoch is not.
 #pragma once
 
 #include <cstdint>
@@ -36,12 +37,16 @@ class SceneDataset {
                                      SceneDatasetOptions options = {});
 
   int64_t size() const { return static_cast<int64_t>(records_.size()); }
-  // Scene `index` in cache order. Tensors view the read-only mapping (clone() to own or modify);
-  // when augmenting, flipped scenes are fresh tensors. Errors name the shard and record.
+  // Scene `index` in cache order (fresh tensors; flipped when augmenting). Errors name the shard
+  // and record.
   Expected<SceneTensors> get(int64_t index) const;
+  // True when scene `index` has at least one future step (test-split scenes have none); reads
+  // the record's header only.
+  bool has_future_steps(int64_t index) const;
   Expected<SceneBatch> collate(std::span<const int64_t> indices) const;
   Expected<SceneTargets> collate_targets(std::span<const int64_t> indices) const;
-  Expected<CollatedBatch> collate_with_targets(std::span<const int64_t> indices) const;
+  Expected<CollatedBatch> collate_with_targets(std::span<const int64_t> indices,
+                                               const CollateOptions& options = {}) const;
 
   // Selects the augmentation coins of an epoch (the flip decision is f(seed, epoch, index)).
   void set_epoch(uint64_t epoch) { epoch_ = epoch; }

@@ -4,7 +4,7 @@ namespace jp::data {
 
 namespace {
 torch::Tensor to_device(const torch::Tensor& t, const torch::Device& device) {
-  return t.defined() ? t.to(device) : t;
+  return t.defined() ? t.to(device, /*non_blocking=*/device.is_cuda()) : t;
 }
 }  // namespace
 

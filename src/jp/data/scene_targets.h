@@ -28,7 +28,7 @@ struct SceneTargets {
   std::vector<std::vector<std::string>> track_ids;         // per scene, actor order
 
   int64_t batch_size() const { return static_cast<int64_t>(num_actors.size()); }
-  // Moves every tensor to `device` (one copy per tensor).
+  // Moves every tensor to `device` (one copy per tensor; non-blocking to a GPU).
   SceneTargets to(const torch::Device& device) const;
 };
 

@@ -8,7 +8,7 @@ namespace jp::data {
 
 SceneTensors to_scene_tensors(const scene::SimplScene& s) {
   using namespace scene;
-  const int64_t na = s.num_actors, nl = s.num_lanes, n = s.num_tokens();
+  const int64_t na = s.num_actors, nl = s.num_lanes;
   const int64_t T = s.num_steps, F = s.num_future_steps, obs = s.obs_steps;
   SceneTensors out;
   out.scenario_id = s.scenario_id;
@@ -27,7 +27,6 @@ SceneTensors to_scene_tensors(const scene::SimplScene& s) {
   out.lane_vecs = tensor_from(s.lane_vecs_S, {nl, 2});
   out.actors = tensor_from(s.actor_features, {na, kActorChannels, s.num_history_steps});
   out.lanes = tensor_from(s.lane_features, {nl, s.lane_nodes, kLaneChannels});
-  out.rpe = tensor_from(s.rpe, {kRpeChannels, n, n});
   out.pos_fut = steps_tensor(s.pos_A.data(), na, T, 2, obs, T);
   out.ang_fut = steps_tensor(s.ang_cs_A.data(), na, T, 2, obs, T);
   out.vel_fut = steps_tensor(s.vel_A.data(), na, T, 2, obs, T);

@@ -1,6 +1,7 @@
 // One SIMPL scene as tensors: what the reference's AV2Dataset.__getitem__ and collate_fn give
 // per sample (simpl-spec.md §1.7, §1.10), restricted to what the model, the loss and the
-// evaluation consume. The obs-side trajectory arrays live inside `actors` (ACTORS).
+// evaluation consume. The obs-side trajectory arrays live inside `actors` (ACTORS). The RPE is not
+// kept: collate derives it from the token centres and headings, as the reference's collate does.
 #pragma once
 
 #include <torch/types.h>
@@ -32,7 +33,6 @@ struct SceneTensors {
   torch::Tensor lane_vecs;      // [N_l, 2] f32 scene frame, unit
   torch::Tensor actors;         // [N_a, kActorChannels, H] f32 actor frames (ACTORS)
   torch::Tensor lanes;          // [N_l, P, kLaneChannels] f32 lane-token frames (LANES)
-  torch::Tensor rpe;            // [kRpeChannels, N, N] f32 (RPE 'scene'; actors then lanes)
   torch::Tensor pos_fut;        // [N_a, F, 2] f32 actor frames, m (TRAJS_POS_FUT)
   torch::Tensor ang_fut;        // [N_a, F, 2] f32 (cos, sin) of actor-frame heading (TRAJS_ANG_FUT)
   torch::Tensor vel_fut;        // [N_a, F, 2] f32 actor frames, m/s (TRAJS_VEL_FUT)

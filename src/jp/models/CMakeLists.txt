@@ -4,6 +4,7 @@ jp_add_library(models
     model_output.cpp
     threads.cpp
     device.cpp
+    precision.cpp
     layers/mlp.cpp
     layers/res1d.cpp
     layers/conv1d_kernels.cpp

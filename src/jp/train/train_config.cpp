@@ -5,6 +5,7 @@
 #include "jp/av2/types.h"
 #include "jp/core/check.h"
 #include "jp/core/hash.h"
+#include "jp/models/precision.h"
 #include "jp/train/embedded_configs.h"
 
 namespace jp::train {
@@ -75,6 +76,10 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
   r.add("run.seed", "random seed", &run.seed);
   r.add("run.device", "cpu | cuda | cuda:N", &run.device);
   r.add("run.threads", "torch + OpenBLAS threads (default 1; 0 = all cores)", &run.threads);
+  r.add("run.workers", "loader threads collating batches ahead of the step (0 = none)",
+        &run.workers);
+  r.add("run.precision", "fp32 | bf16 (bf16 autocast of forward and loss, fp32 weights and Adam)",
+        &run.precision);
 }
 
 namespace {
@@ -146,6 +151,10 @@ Status TrainConfig::validate() const {
   JP_RETURN_IF_ERROR(in_range("run.val_batch_size", run.val_batch_size, 1, 65536));
   JP_RETURN_IF_ERROR(in_range("run.val_every", run.val_every, 1, 1000000));
   JP_RETURN_IF_ERROR(in_range("run.threads", run.threads, 0, 1024));
+  JP_RETURN_IF_ERROR(in_range("run.workers", run.workers, 0, 64));
+  if (auto precision = models::parse_precision(run.precision); !precision) {
+    return Error("run.precision: " + precision.error());
+  }
   JP_RETURN_IF_ERROR(in_range("optim.decay_epoch", optim.decay_epoch, 0, 1000000));
   try {
     simpl_options().validate();

@@ -68,6 +68,8 @@ struct RunConfig {
   uint64_t seed = 42;               // shuffling, dropout, augmentation, initialisation
   std::string device = "cpu";       // cpu | cuda | cuda:N
   int threads = 1;                  // torch intra-op + OpenBLAS threads; 0: all cores (threads.h)
+  int workers = 1;                  // loader threads collating batches ahead (0: in the loop)
+  std::string precision = "fp32";   // fp32 | bf16 (autocast of forward and loss; LibTorch >= 2)
 };
 
 // Warm start (`train --init FILE [--init-partial]`): the weights a new run starts from.

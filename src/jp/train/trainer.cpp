@@ -18,9 +18,11 @@
 #include "jp/core/check.h"
 #include "jp/core/dir_lock.h"
 #include "jp/core/interrupt.h"
+#include "jp/data/batch_loader.h"
 #include "jp/losses/training_loss.h"
 #include "jp/models/device.h"
 #include "jp/models/model_factory.h"
+#include "jp/models/precision.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint.h"
 #include "jp/train/lr_schedule.h"
@@ -122,16 +124,22 @@ std::vector<int64_t> first_n(int64_t size, int64_t limit) {
   return out;
 }
 
+// The loader of a training or validation pass: run.workers threads; pinned batches for a GPU.
+data::LoaderOptions loader_options(const TrainConfig& config, const torch::Device& device) {
+  data::LoaderOptions options;
+  options.workers = config.run.workers;
+  options.collate.pin_memory = device.is_cuda();
+  return options;
+}
+
 // The indices whose scene has at least one future step (test-split scenes have none and teach
-// nothing); logs how many were left out.
+// nothing); logs how many were left out. Reads record headers only (a corrupt record is found
+// when its batch is loaded).
 Expected<std::vector<int64_t>> with_future(const data::SceneDataset& dataset,
                                            const std::vector<int64_t>& indices, const char* what) {
   std::vector<int64_t> out;
   for (const int64_t i : indices) {
-    JP_ASSIGN_OR_RETURN(auto scene, dataset.get(i));
-    if (scene.pad_fut.dim() == 2 && scene.pad_fut.size(1) > 0 && scene.pad_fut.ne(0).any().item<bool>()) {
-      out.push_back(i);
-    }
+    if (dataset.has_future_steps(i)) out.push_back(i);
   }
   if (out.size() < indices.size()) {
     log::warn("{} data: {} of {} scenes have no future steps and are left out", what,
@@ -186,6 +194,7 @@ std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch) 
 
 struct Trainer::State {
   torch::Device device{torch::kCPU};
+  models::Precision precision = models::Precision::kFp32;
   std::shared_ptr<models::MotionModelImpl> model;
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<LrSchedule> schedule;
@@ -261,6 +270,11 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
     auto device = models::parse_device(config.run.device);
     if (!device) return Error("run.device: " + device.error());
     s.device = *device;
+  }
+  {
+    auto precision = models::parse_precision(config.run.precision);
+    if (!precision) return Error("run.precision: " + precision.error());
+    s.precision = *precision;
   }
   if (comm && s.device.is_cuda() && !s.device.has_index()) {
     s.device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(comm->env().local_rank));
@@ -432,6 +446,27 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     progress.emplace("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(config_.run.epochs),
                      num_steps);
   }
+  // This rank's batches of the epoch, in the order the loop takes them: (step, slot) for every
+  // non-empty slot (a short last step leaves some empty).
+  std::vector<std::vector<int64_t>> rank_batches;
+  std::vector<std::pair<int64_t, int64_t>> batch_slots;  // per batch: (step, accumulation slot m)
+  for (int64_t step = 0; step < num_steps; ++step) {
+    const int64_t step_begin = step * step_size;
+    const int64_t step_end = std::min(n, step_begin + step_size);
+    for (int64_t m = 0; m < accumulate; ++m) {
+      const int64_t begin = step_begin + (s.rank * accumulate + m) * bs;
+      const int64_t end = std::min(step_end, begin + bs);
+      if (begin >= end) continue;
+      std::vector<int64_t> indices;
+      for (int64_t i = begin; i < end; ++i) {
+        indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
+      }
+      rank_batches.push_back(std::move(indices));
+      batch_slots.push_back({step, m});
+    }
+  }
+  data::BatchLoader loader(*s.train, rank_batches, loader_options(config_, s.device));
+  size_t next_batch = 0;
   const auto start = std::chrono::steady_clock::now();
   double sums[5] = {0, 0, 0, 0, 0};
   for (int64_t step = 0; step < num_steps; ++step) {
@@ -449,17 +484,14 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     s.optimizer->zero_grad();
     // This rank's share of the step's loss terms (loss, cls, reg, yaw, kl), weighted by scenes.
     auto local_terms = torch::zeros({5}, torch::TensorOptions().dtype(torch::kFloat32));
-    for (int64_t m = 0; m < accumulate; ++m) {
+    while (next_batch < batch_slots.size() && batch_slots[next_batch].first == step) {
+      const int64_t m = batch_slots[next_batch].second;
       const int64_t slot = s.rank * accumulate + m;
-      const int64_t begin = step_begin + slot * bs;
-      const int64_t end = std::min(step_end, begin + bs);
-      if (begin >= end) continue;  // a short last step leaves some slots empty
-      std::vector<int64_t> indices;
-      for (int64_t i = begin; i < end; ++i) {
-        indices.push_back(s.train_indices[static_cast<size_t>(order[static_cast<size_t>(i)])]);
-      }
+      const std::vector<int64_t>& indices = rank_batches[next_batch];
+      ++next_batch;
+      const int64_t scenes_in_batch = static_cast<int64_t>(indices.size());
       step_indices.insert(step_indices.end(), indices.begin(), indices.end());
-      JP_ASSIGN_OR_RETURN(auto batch, s.train->collate_with_targets(indices));
+      JP_ASSIGN_OR_RETURN(auto batch, loader.next());
       if (s.device != torch::Device(torch::kCPU)) {
         batch.inputs = batch.inputs.to(s.device);
         batch.targets = batch.targets.to(s.device);
@@ -467,9 +499,14 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
       torch::manual_seed(batch_torch_seed(config_.run.seed, epoch, step, slot));
       models::ForwardOptions forward;
       forward.targets = &batch.targets;  // the CVAE's posterior; the others ignore it
-      const auto output = s.model->forward(batch.inputs, forward);
-      const auto terms = losses::training_loss(output, batch.targets, config_.loss_settings());
-      const double weight = static_cast<double>(end - begin) / step_scenes;
+      losses::LossTerms terms;
+      {
+        // bf16: forward and loss under autocast, backward outside it (fp32 weights and Adam).
+        models::AutocastGuard autocast(s.device, s.precision);
+        const auto output = s.model->forward(batch.inputs, forward);
+        terms = losses::training_loss(output, batch.targets, config_.loss_settings());
+      }
+      const double weight = static_cast<double>(scenes_in_batch) / step_scenes;
       (terms.loss * weight).backward();
       local_terms += torch::stack({terms.loss.detach(), terms.cls_loss.detach(),
                                    terms.reg_loss.detach(), terms.yaw_loss.detach(),
@@ -535,11 +572,17 @@ Status Trainer::validate(EpochRecord* record) {
   // Scene-weighted sums: 5 loss terms, the scene count, the 8 metrics and their scene count.
   std::vector<double> sums(15, 0.0);
   const auto settings = config_.loss_settings();
+  std::vector<std::vector<int64_t>> rank_batches;
   for (int64_t batch_idx = s.rank; batch_idx < num_batches; batch_idx += s.world_size) {
     const int64_t begin = batch_idx * bs;
-    std::vector<int64_t> indices(s.val_indices.begin() + begin,
-                                 s.val_indices.begin() + std::min(n, begin + bs));
-    JP_ASSIGN_OR_RETURN(auto batch, s.val->collate_with_targets(indices));
+    rank_batches.emplace_back(s.val_indices.begin() + begin,
+                              s.val_indices.begin() + std::min(n, begin + bs));
+  }
+  data::BatchLoader loader(*s.val, rank_batches, loader_options(config_, s.device));
+  for (int64_t batch_idx = s.rank, k = 0; batch_idx < num_batches;
+       batch_idx += s.world_size, ++k) {
+    const std::vector<int64_t>& indices = rank_batches[static_cast<size_t>(k)];
+    JP_ASSIGN_OR_RETURN(auto batch, loader.next());
     if (s.device != torch::Device(torch::kCPU)) {
       batch.inputs = batch.inputs.to(s.device);
       batch.targets = batch.targets.to(s.device);

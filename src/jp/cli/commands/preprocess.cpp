@@ -113,6 +113,20 @@ void print_summary(const data::CacheBuildSummary& summary, int64_t total, int nu
     std::printf("skipped %zu:\n", summary.skipped.size());
     for (const auto& s : summary.skipped) std::printf("  %s: %s\n", s.what.c_str(), s.reason.c_str());
   }
+  // The cache's size on disk, and what AV2's training split would take at this mean.
+  std::error_code ec;
+  uint64_t bytes = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(where, ec)) {
+    if (entry.path().extension() == ".jps") bytes += entry.file_size(ec);
+  }
+  if (ok > 0 && bytes > 0) {
+    constexpr double kAv2TrainScenarios = 199908;
+    const double per_scene = static_cast<double>(bytes) / static_cast<double>(ok);
+    std::printf("cache size %.1f MB, %.1f KB per scene; AV2's %.0f training scenarios would take "
+                "about %.1f GB at this mean\n",
+                static_cast<double>(bytes) / 1e6, per_scene / 1e3, kAv2TrainScenarios,
+                per_scene * kAv2TrainScenarios / 1e9);
+  }
 }
 
 // `--out`: an AV2 tree with split folders becomes a cache root with one cache per split

@@ -1,0 +1,50 @@
+#include "jp/models/precision.h"
+
+#include <ATen/autocast_mode.h>
+#include <torch/version.h>
+
+namespace jp::models {
+
+bool bf16_autocast_available() { return TORCH_VERSION_MAJOR >= 2; }
+
+Expected<Precision> parse_precision(const std::string& text) {
+  if (text == "fp32") return Precision::kFp32;
+  if (text != "bf16") return Error("precision '" + text + "': not a precision (fp32 or bf16)");
+  if (!bf16_autocast_available()) {
+    return Error("precision 'bf16' needs LibTorch >= 2 (this build has LibTorch " +
+                 std::string(TORCH_VERSION) +
+                 "); build against the PyPI wheel: JP_TORCH=pip scripts/setup");
+  }
+  return Precision::kBf16;
+}
+
+const char* to_string(Precision precision) {
+  return precision == Precision::kBf16 ? "bf16" : "fp32";
+}
+
+AutocastGuard::AutocastGuard(const torch::Device& device, Precision precision) {
+  if (precision != Precision::kBf16) return;
+#if TORCH_VERSION_MAJOR >= 2
+  type_ = device.type();
+  previous_enabled_ = at::autocast::is_autocast_enabled(type_);
+  previous_dtype_ = at::autocast::get_autocast_dtype(type_);
+  at::autocast::set_autocast_enabled(type_, true);
+  at::autocast::set_autocast_dtype(type_, at::kBFloat16);
+  at::autocast::increment_nesting();
+  active_ = true;
+#else
+  (void)device;
+  JP_CHECK(false, "bf16 autocast needs LibTorch >= 2 (parse_precision refuses it)");
+#endif
+}
+
+AutocastGuard::~AutocastGuard() {
+#if TORCH_VERSION_MAJOR >= 2
+  if (!active_) return;
+  if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+  at::autocast::set_autocast_enabled(type_, previous_enabled_);
+  at::autocast::set_autocast_dtype(type_, previous_dtype_);
+#endif
+}
+
+}  // namespace jp::models

@@ -1,0 +1,40 @@
+// Mixed precision (`run.precision`): fp32, or bf16 autocast of the forward pass and the loss with
+// fp32 master weights and fp32 Adam state. Autocast is LibTorch's own (at::autocast): matrix
+// products and convolutions run in bfloat16, reductions and losses that LibTorch lists as
+// fp32-only stay in fp32. It needs LibTorch >= 2 (the per-device autocast API; Debian's 1.13 has
+// an older CPU autocast with another op coverage, which jointpred does not use).
+#pragma once
+
+#include <torch/types.h>
+
+#include <string>
+
+#include "jp/core/status.h"
+
+namespace jp::models {
+
+enum class Precision { kFp32, kBf16 };
+
+// "fp32" or "bf16"; an error names the text, or says why bf16 is not available in this build.
+Expected<Precision> parse_precision(const std::string& text);
+const char* to_string(Precision precision);
+// Whether this build can run bf16 autocast (LibTorch >= 2).
+bool bf16_autocast_available();
+
+// Autocast on `device`'s type for its lifetime when `precision` is bf16 (nothing for fp32). It
+// restores the previous state and clears the autocast weight cache when it ends.
+class AutocastGuard {
+ public:
+  AutocastGuard(const torch::Device& device, Precision precision);
+  ~AutocastGuard();
+  AutocastGuard(const AutocastGuard&) = delete;
+  AutocastGuard& operator=(const AutocastGuard&) = delete;
+
+ private:
+  bool active_ = false;
+  c10::DeviceType type_ = c10::DeviceType::CPU;
+  bool previous_enabled_ = false;
+  c10::ScalarType previous_dtype_ = c10::ScalarType::BFloat16;
+};
+
+}  // namespace jp::models
