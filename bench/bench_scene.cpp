@@ -34,6 +34,7 @@
 #include "jp/data/scene_dataset.h"
 #include "jp/scene/rpe.h"
 #include "jp/scene/simpl_scene.h"
+#include "shared_scenes.h"
 
 namespace {
 
@@ -59,47 +60,15 @@ struct Fixture {
   std::string error;
 };
 
-fs::path shared_root() {
-  if (const char* env = std::getenv("JP_SHARED_DIR")) return env;
-  return fs::path(JP_SOURCE_DIR).parent_path() / "shared";
-}
-
 Fixture& fixture() {
   static Fixture f = [] {
     Fixture out;
-    auto index = jp::av2::discover_dataset(shared_root() / "data" / "av2");
-    if (!index) {
-      out.error = index.error();
-      return out;
-    }
-    for (const auto& files : index->scenarios) {
-      auto loaded = jp::av2::load_scenario(files);
-      if (!loaded) {
-        out.error = loaded.error();
-        return out;
-      }
-      auto scene = jp::scene::build_simpl_scene(loaded->scenario, loaded->map);
-      if (!scene) {
-        out.error = scene.error();
-        return out;
-      }
-      out.scenarios.push_back(std::move(loaded).value());
-      out.scenes.push_back(std::move(scene).value());
-    }
-    out.cache_dir = fs::temp_directory_path() / ("jp-bench-cache-" + std::to_string(::getpid()));
-    auto writer = jp::data::CacheWriter::create(out.cache_dir, jp::scene::SceneOptions{},
-                                                static_cast<int64_t>(out.scenes.size()));
-    if (!writer) {
-      out.error = writer.error();
-      return out;
-    }
-    for (size_t i = 0; i < out.scenes.size(); ++i) {
-      (void)(*writer)->add(static_cast<int64_t>(i), jp::data::encode_cache_record(out.scenes[i]));
-    }
-    if (jp::Status status = (*writer)->finish(); !status) {
-      out.error = status.message();
-      return out;
-    }
+    jp::bench::SharedScenes shared = jp::bench::load_shared_scenes("jp-bench-cache");
+    out.scenarios = std::move(shared.scenarios);
+    out.scenes = std::move(shared.scenes);
+    out.cache_dir = shared.cache_dir;
+    out.error = shared.error;
+    if (!out.error.empty()) return out;
     auto dataset = jp::data::SceneDataset::open(out.cache_dir);
     if (!dataset) {
       out.error = dataset.error();

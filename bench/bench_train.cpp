@@ -4,6 +4,10 @@
 // BM_TrainStep/<N_a>/<N_l>: one optimisation step of the full-size SIMPL (D = 128, four SFT
 //   layers) on one scene with random inputs and targets: forward (train mode, factorised SFT
 //   path with autograd), SIMPL loss, backward, Adam step.
+// BM_TrainFromCache/workers:W: training steps fed by data::BatchLoader from a scene cache of the
+//   shared real scenes (16 batches of 16 drawn from them, flip augmentation on), the study's
+//   CPU width (D = 32, one SFT layer): the loader's cost inside training, workers:0 (collate in
+//   the loop) against workers:1 (collated ahead on a worker thread, run.workers' default).
 // BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
 //   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
 //   marginal modes into 6 worlds; ratio = forward / recombination.
@@ -14,10 +18,12 @@
 #include <random>
 #include <vector>
 
+#include "jp/data/batch_loader.h"
 #include "jp/joint/recombination.h"
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
+#include "shared_scenes.h"
 
 namespace {
 
@@ -91,6 +97,62 @@ BENCHMARK(BM_TrainStep)
     ->Args({16, 64})
     ->Args({32, 128})
     ->Args({64, 256})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_TrainFromCache(benchmark::State& state) {
+  static const jp::bench::SharedScenes shared = jp::bench::load_shared_scenes("jp-bench-train");
+  if (!shared.error.empty()) {
+    state.SkipWithError(("shared scenes: " + shared.error + " (set JP_SHARED_DIR)").c_str());
+    return;
+  }
+  jp::data::SceneDatasetOptions options;
+  options.augment = true;
+  options.seed = 1;
+  auto dataset = jp::data::SceneDataset::open(shared.cache_dir, options);
+  if (!dataset) {
+    state.SkipWithError(dataset.error().c_str());
+    return;
+  }
+  std::vector<std::vector<int64_t>> batches;
+  std::mt19937 rng(7);
+  for (int b = 0; b < 16; ++b) {
+    std::vector<int64_t> batch;
+    for (int i = 0; i < 16; ++i) batch.push_back(static_cast<int64_t>(rng() % dataset->size()));
+    batches.push_back(std::move(batch));
+  }
+  jp::models::set_num_threads(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model(
+      jp::models::SimplOptions{}.d_actor(32).d_lane(32).d_rpe(32).d_embed(32).n_scene_layer(1));
+  model->train();
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
+  jp::data::LoaderOptions loader_options;
+  loader_options.workers = static_cast<int>(state.range(0));
+  int64_t scenes = 0;
+  for (auto _ : state) {
+    jp::data::BatchLoader loader(*dataset, batches, loader_options);
+    while (loader.remaining() > 0) {
+      auto batch = loader.next();
+      if (!batch) {
+        state.SkipWithError(batch.error().c_str());
+        return;
+      }
+      const auto out = model->forward(batch->inputs);
+      const auto terms = jp::losses::simpl_loss(out, batch->targets);
+      adam.zero_grad();
+      terms.loss.backward();
+      adam.step();
+      scenes += batch->inputs.batch_size();
+    }
+  }
+  state.counters["scenes_per_s"] =
+      benchmark::Counter(static_cast<double>(scenes), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TrainFromCache)
+    ->ArgName("workers")
+    ->Arg(0)
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
