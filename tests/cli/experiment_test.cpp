@@ -16,6 +16,7 @@
 namespace {
 
 using jp::testing::RunResult;
+namespace fs = std::filesystem;
 
 RunResult run(const std::string& args) {
   return jp::testing::run_binary(JP_BINARY, "--log-level warn " + args);
@@ -185,6 +186,63 @@ TEST(Experiment, BadInputIsAOneLineError) {
                            dir.string() + " --out " + (dir / "o").string() + " --set model.widht=3");
   EXPECT_NE(bad_key.exit_code, 0);
   EXPECT_NE(bad_key.err.find("model.widht"), std::string::npos) << bad_key.err;
+  // An unusable device: one line before anything is read or written.
+  for (const std::string device : {"cuda", "cuda:7", "tpu", "cuda:x"}) {
+    const fs::path out = dir / ("dev-" + std::to_string(device.size()));
+    const auto bad = run("experiment --models joint_loss --configs " + configs + " --data " +
+                         dir.string() + " --out " + out.string() + " --device " + device);
+    // On a machine with a GPU, "cuda" is usable: the run then fails on the missing splits.
+    if (device == "cuda" && bad.err.find("--device") == std::string::npos) continue;
+    EXPECT_NE(bad.exit_code, 0) << device;
+    EXPECT_NE(bad.err.find("--device: device '" + device + "'"), std::string::npos) << bad.err;
+    EXPECT_EQ(jp::testing::count_lines(bad.err), 1) << bad.err;
+    EXPECT_FALSE(fs::exists(out)) << device;
+  }
+  // Submissions need a test split.
+  const auto synth = run("synth --out " + (dir / "data").string() +
+                         " --scenarios 8 --seed 5 --splits train=0.5,val=0.5 --quiet");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const auto no_test = run("experiment --models joint_loss --configs " + configs + " --data " +
+                           (dir / "data").string() + " --out " + (dir / "o2").string() +
+                           " --submissions " + (dir / "subs").string());
+  EXPECT_NE(no_test.exit_code, 0);
+  EXPECT_NE(no_test.err.find("--submissions needs a test/ split"), std::string::npos)
+      << no_test.err;
+  EXPECT_FALSE(fs::exists(dir / "subs"));
+}
+
+// `--submissions DIR`: every model's multi-world submission for the test split, one per sampling
+// seed and variant for a generative model (av2's own reader loads them: tests/peers).
+TEST(Experiment, WritesTestSplitSubmissions) {
+  const auto dir = jp::testing::make_temp_dir("jp-experiment-subs");
+  const auto synth = run("synth --out " + (dir / "data").string() +
+                         " --scenarios 20 --seed 5 --splits train=0.4,val=0.4,test=0.2 --quiet");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const std::string configs = (jp::testing::source_dir() / "configs" / "paper").string();
+  const auto r = run("experiment --models marginal_recombination,cvae_small_beta --configs " +
+                     configs + " --data " + (dir / "data").string() + " --out " +
+                     (dir / "out").string() + " --submissions " + (dir / "subs").string() + kTiny);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(read(dir / "out" / "results.json"));
+  ASSERT_EQ(j["submissions"].size(), 5u);  // (1) once, (5) a and b with seeds 0 and 1
+  std::vector<std::string> names;
+  for (const auto& s : j["submissions"]) {
+    EXPECT_EQ(s["scenarios"], 4) << s;
+    EXPECT_GT(s["rows"].get<int>(), 4 * 6) << s;
+    const fs::path file = s["file"].get<std::string>();
+    EXPECT_TRUE(fs::is_regular_file(file)) << file;
+    names.push_back(file.filename().string());
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{
+                       "marginal_recombination.parquet", "cvae_small_beta_a_seed0.parquet",
+                       "cvae_small_beta_a_seed1.parquet", "cvae_small_beta_b_seed0.parquet",
+                       "cvae_small_beta_b_seed1.parquet"}));
+  // Different seeds draw different worlds.
+  EXPECT_NE(read(dir / "subs" / "cvae_small_beta_a_seed0.parquet"),
+            read(dir / "subs" / "cvae_small_beta_a_seed1.parquet"));
+  EXPECT_NE(r.out.find("test submission of cvae_small_beta (b, seed 1): 4 scenarios"),
+            std::string::npos)
+      << r.out;
 }
 
 }  // namespace

@@ -232,6 +232,47 @@ def case_av2_reads_cvae_submission(args, work):
                      work / "cvae.parquet")
 
 
+def case_av2_reads_experiment_submissions(args, work):
+    """`experiment --submissions`: the test split's multi-world submissions of a marginal and a
+    generative model (variants a and b, two sampling seeds each), loaded by av2's own reader with
+    every test scenario, K worlds of distinct probabilities summing to 1, 60 steps per track."""
+    from av2.datasets.motion_forecasting.eval.submission import ChallengeSubmission
+    data = work / "data"
+    args.binary.run("synth", "--out", data, "--scenarios", 20, "--seed", 5,
+                    "--splits", "train=0.4,val=0.4,test=0.2", "--quiet")
+    test_ids = {path.parent.name for path in scenario_files(data / "test")}
+    check(len(test_ids) == 4, f"synth wrote {len(test_ids)} test scenarios")
+    subs = work / "subs"
+    args.binary.run("experiment", "--models", "marginal_recombination,cvae_small_beta",
+                    "--configs", pathlib.Path(args.source_dir) / "configs" / "paper",
+                    "--data", data, "--out", work / "out", "--submissions", subs,
+                    "--threads", "1", "--sample-repeats", "2", "--timing-repeats", "1",
+                    "--set", "model.d_embed=16", "--set", "model.n_scene_layer=1",
+                    "--set", "model.n_scene_head=2", "--set", "model.cvae_sft_layers=1",
+                    "--set", "model.latent_dim=4", "--set", "run.batch_size=4",
+                    "--set", "run.epochs=1", "--set", "data.max_train_scenes=8")
+    files = sorted(subs.glob("*.parquet"))
+    check([f.name for f in files] == sorted(
+        ["marginal_recombination.parquet"] +
+        [f"cvae_small_beta_{v}_seed{s}.parquet" for v in "ab" for s in (0, 1)]),
+        f"submission files {[f.name for f in files]}")
+    for parquet in files:
+        compare_file(args.binary, parquet)
+        submission = ChallengeSubmission.from_parquet(parquet)
+        check(set(submission.predictions) == test_ids,
+              f"{parquet.name}: av2 reads scenarios {sorted(submission.predictions)}")
+        for scenario_id, (probs, tracks) in submission.predictions.items():
+            probs = np.asarray(probs)
+            check(len(probs) == 6 and len(set(probs.tolist())) == 6 and
+                  abs(probs.sum() - 1.0) < 1e-6,
+                  f"{parquet.name} {scenario_id}: probabilities {probs}")
+            for track, trajectories in tracks.items():
+                check(np.asarray(trajectories).shape == (6, 60, 2),
+                      f"{parquet.name} {scenario_id} {track}: shape "
+                      f"{np.asarray(trajectories).shape}")
+    print(f"av2 read {len(files)} experiment submissions of the {len(test_ids)} test scenarios")
+
+
 def ground_truth(scenario, track_ids):
     """[M, 60, 2] future positions of the tracks from av2's loader; None when one lacks a step."""
     by_id = {t.track_id: t for t in scenario.tracks}

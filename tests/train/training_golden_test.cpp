@@ -8,6 +8,7 @@
 // These lock in the trainer's faithfulness through the speed work on the training step.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
+#include <torch/version.h>
 
 #include <cmath>
 #include <filesystem>
@@ -167,6 +168,25 @@ TEST(TrainingGolden, OneWarmStartedStepLeavesExpAvgOfATenthOfTheReferenceGradien
   EXPECT_NE(config.find("sha256: \""), std::string::npos);
 }
 
+// The training losses of a run folder's metrics.jsonl, one per epoch.
+std::vector<double> train_losses(const fs::path& run) {
+  std::ifstream metrics(run / "metrics.jsonl");
+  std::vector<double> out;
+  for (std::string line; std::getline(metrics, line);) {
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line)["train_loss"].get<double>());
+  }
+  return out;
+}
+
+// 30 full-batch steps from the golden checkpoint on the four curve scenes (one batch of four per
+// epoch: no shuffling effect), with `extra` settings; the run folder is `name` beside the tree.
+jp::testing::RunResult train_curve(const std::string& name, const std::string& extra,
+                                   fs::path* run) {
+  const fs::path tree = tree_of({"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}, name);
+  *run = tree.parent_path() / "run";
+  return train_from_golden(tree, *run, " --set run.epochs=30 --set run.batch_size=4" + extra);
+}
+
 TEST(TrainingGolden, ThirtyFullBatchStepsFollowTheReferenceLossCurve) {
   JP_REQUIRE_SHARED();
   std::vector<double> reference;
@@ -175,16 +195,10 @@ TEST(TrainingGolden, ThirtyFullBatchStepsFollowTheReferenceLossCurve) {
     if (!line.empty()) reference.push_back(nlohmann::json::parse(line)["loss"].get<double>());
   }
   ASSERT_EQ(reference.size(), 30u);
-  const fs::path tree = tree_of({"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}, "curve");
-  const fs::path run = tree.parent_path() / "run";
-  // One batch of the four scenes per epoch: batch 4, no shuffling effect on a full batch.
-  const auto r = train_from_golden(tree, run, " --set run.epochs=30 --set run.batch_size=4");
+  fs::path run;
+  const auto r = train_curve("curve", "", &run);
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  std::ifstream metrics(run / "metrics.jsonl");
-  std::vector<double> ours;
-  for (std::string line; std::getline(metrics, line);) {
-    if (!line.empty()) ours.push_back(nlohmann::json::parse(line)["train_loss"].get<double>());
-  }
+  const std::vector<double> ours = train_losses(run);
   ASSERT_EQ(ours.size(), 30u);
   double worst_first10 = 0, worst = 0;
   for (size_t i = 0; i < 30; ++i) {
@@ -196,6 +210,38 @@ TEST(TrainingGolden, ThirtyFullBatchStepsFollowTheReferenceLossCurve) {
               "step 30: %.6f vs %.6f\n", worst_first10, worst, ours[29], reference[29]);
   EXPECT_LT(worst_first10, 0.01);
   EXPECT_LT(worst, 0.05);
+}
+
+// run.precision bf16 (autocast of forward and loss, fp32 weights and Adam): the same 30-step curve
+// stays within 2 % of fp32's at every step. LibTorch 1.13 builds refuse it with one line before
+// the run folder exists.
+TEST(TrainingGolden, Bf16AutocastFollowsTheFp32CurveOrIsRefusedOnLibTorch1) {
+  JP_REQUIRE_SHARED();
+  fs::path bf16_run;
+  const auto bf16 = train_curve("curve-bf16", " --set run.precision=bf16", &bf16_run);
+  if (TORCH_VERSION_MAJOR < 2) {
+    EXPECT_NE(bf16.exit_code, 0);
+    EXPECT_NE(bf16.err.find("run.precision: precision 'bf16' needs LibTorch >= 2"),
+              std::string::npos)
+        << bf16.err;
+    EXPECT_FALSE(fs::exists(bf16_run));
+    return;
+  }
+  ASSERT_EQ(bf16.exit_code, 0) << bf16.err;
+  fs::path fp32_run;
+  const auto fp32 = train_curve("curve-fp32", "", &fp32_run);
+  ASSERT_EQ(fp32.exit_code, 0) << fp32.err;
+  const std::vector<double> low = train_losses(bf16_run), full = train_losses(fp32_run);
+  ASSERT_EQ(low.size(), 30u);
+  ASSERT_EQ(full.size(), 30u);
+  double worst = 0;
+  for (size_t i = 0; i < 30; ++i) worst = std::max(worst, std::abs(low[i] - full[i]) / full[i]);
+  std::printf("[golden] bf16 vs fp32 loss curve: worst relative deviation %.3g; step 30: %.6f vs "
+              "%.6f\n", worst, low[29], full[29]);
+  EXPECT_LT(worst, 0.02);
+  EXPECT_NE(jp::testing::read_text_file((bf16_run / "config.yaml").string())
+                .find("precision: \"bf16\""),
+            std::string::npos);
 }
 
 TEST(TrainingGolden, WarmStartsRefuseBadFilesWithOneLineAndNoRunFolder) {

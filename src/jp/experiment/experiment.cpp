@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/submission.h"
 #include "jp/core/dir_lock.h"
 #include "jp/core/file_util.h"
 #include "jp/core/log.h"
@@ -18,6 +19,7 @@
 #include "jp/data/scene_tensors.h"
 #include "jp/eval/consistency.h"
 #include "jp/joint/recombination.h"
+#include "jp/models/device.h"
 #include "jp/models/threads.h"
 #include "jp/predict/predict_dataset.h"
 #include "jp/predict/predictor.h"
@@ -81,7 +83,10 @@ Expected<ModelRun> train_or_load(const std::string& name, const train::TrainConf
     // added since the run was written take their defaults).
     auto stored = train::load_train_config_text(checkpoint.config_text, last.string(), {});
     if (!stored) return Error(stored.error());
+    // Where and how fast it runs does not change the run: threads, device, loader workers.
     stored->run.threads = config.run.threads;
+    stored->run.device = config.run.device;
+    stored->run.workers = config.run.workers;
     if (train::dump_train_config(*stored) != train::dump_train_config(config)) {
       return Error(run_dir.string() + ": holds a run of another configuration than " + name +
                    " now asks for; remove it or use another --out");
@@ -191,6 +196,7 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path
       p.checkpoint = ckpt;
       p.data = val_data;
       p.threads = options.threads;
+      p.device = options.device;
       p.num_worlds = options.num_worlds;
       p.seed = static_cast<uint64_t>(seed);
       p.mean_first = mean_first;
@@ -203,6 +209,56 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path
     evaluation.rows.push_back(std::move(row));
   }
   return evaluation;
+}
+
+// The model's multi-world submissions for the test split (ExperimentOptions::submissions).
+Status write_submissions(const std::string& name, const fs::path& ckpt, const fs::path& test_data,
+                         bool generative, const ExperimentOptions& options,
+                         std::vector<SubmissionFile>* files) {
+  std::vector<std::optional<bool>> variants = {std::nullopt};
+  if (generative) variants = {false, true};
+  for (const auto& mean_first : variants) {
+    const int seeds = generative ? std::max(1, options.sample_repeats) : 1;
+    for (int seed = 0; seed < seeds; ++seed) {
+      predict::PredictOptions p;
+      p.checkpoint = ckpt;
+      p.data = test_data;
+      p.threads = options.threads;
+      p.device = options.device;
+      p.num_worlds = options.num_worlds;
+      p.seed = static_cast<uint64_t>(seed);
+      p.mean_first = mean_first;
+      p.with_gt = false;
+      p.show_progress = false;
+      JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(p));
+      if (predicted.forecasts.empty()) {
+        return Error(test_data.string() + ": no test scenario could be predicted for " + name);
+      }
+      std::vector<av2::ScenarioSubmission> rows;
+      rows.reserve(predicted.forecasts.size());
+      for (const auto& f : predicted.forecasts) {
+        rows.push_back({f.scenario_id, f.track_ids, f.probs, f.pred_W});
+      }
+      SubmissionFile file;
+      file.model = name;
+      file.variant = mean_first ? (*mean_first ? "b" : "a") : "";
+      file.seed = seed;
+      file.file = options.submissions /
+                  (name + (generative ? "_" + file.variant + "_seed" + std::to_string(seed) : "") +
+                   ".parquet");
+      JP_ASSIGN_OR_RETURN(auto stats, av2::write_submission(file.file, rows,
+                                                            av2::SubmissionKind::kMultiWorld));
+      file.scenarios = stats.num_scenarios;
+      file.rows = stats.num_rows;
+      if (!predicted.skipped.empty()) {
+        log::warn("experiment: {}: {} test scenarios skipped in {} (first: {}: {})", name,
+                  predicted.skipped.size(), file.file.string(), predicted.skipped.front().what,
+                  predicted.skipped.front().reason);
+      }
+      files->push_back(std::move(file));
+    }
+  }
+  return {};
 }
 
 struct TimingScene {
@@ -232,10 +288,12 @@ Expected<eval::TimingFit> time_model(const fs::path& ckpt, const std::vector<Tim
   const auto assembly = loaded.joint ? joint::WorldAssembly::kScene : joint::WorldAssembly::kRecombine;
   models::ForwardOptions forward;
   forward.num_samples = loaded.model->generative() ? options.num_worlds : 0;
-  const torch::Device cpu(torch::kCPU);
+  JP_ASSIGN_OR_RETURN(const torch::Device device, models::parse_device(options.device));
+  loaded.model->to(device);
   torch::manual_seed(0);
   auto once = [&](const TimingScene& s) {
-    const auto outputs = predict::run_model(*loaded.model, std::span(&s.scene, 1), 1, cpu, forward);
+    const auto outputs =
+        predict::run_model(*loaded.model, std::span(&s.scene, 1), 1, device, forward);
     auto marginal = predict::to_marginal_forecast(s.scenario, s.scene, outputs[0]);
     return joint::assemble_worlds(marginal, assembly, options.num_worlds).num_worlds;
   };
@@ -245,8 +303,12 @@ Expected<eval::TimingFit> time_model(const fs::path& ckpt, const std::vector<Tim
   for (const auto& s : scenes) {
     std::vector<double> ms;
     for (int r = 0; r < repeats; ++r) {
+      // A GPU runs the forward asynchronously: the clock starts on an idle device and stops once
+      // its work is done (the world assembly reads the results on the host).
+      models::synchronize(device);
       const auto t0 = Clock::now();
       once(s);
+      models::synchronize(device);
       ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
     }
     std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
@@ -287,6 +349,16 @@ Status write_results(const ExperimentResult& result, const ExperimentOptions& op
   j["overlay"] = options.overlay.string();
   j["overrides"] = options.overrides;
   j["threads"] = options.threads;
+  j["device"] = options.device;
+  j["device_name"] = result.device_name;
+  for (const auto& s : result.submissions) {
+    j["submissions"].push_back({{"model", s.model},
+                                {"variant", s.variant},
+                                {"seed", s.seed},
+                                {"file", s.file.string()},
+                                {"scenarios", s.scenarios},
+                                {"rows", s.rows}});
+  }
   for (const auto& r : result.runs) {
     j["runs"].push_back({{"model", r.model},
                          {"run_dir", r.run_dir.string()},
@@ -399,7 +471,8 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
   }
   md += "\nTraining time: the trainer's seconds in its epochs (validation excluded), as recorded in "
         "each run's metrics.jsonl; a loaded run reports the time of the call that trained it.\n\n";
-  md += "## Table II: inference time per scene (CPU)\n\n";
+  md += "## Table II: inference time per scene (" +
+        (result.device_name.empty() ? std::string("CPU") : result.device_name) + ")\n\n";
   md += "| Model | Inference time [ms] | γ0 [ms] | γa [ms/actor] | γl [ms/lane] | R² | scenes |\n"
         "|---|---|---|---|---|---|---|\n";
   for (const auto& r : result.table_two) {
@@ -418,6 +491,9 @@ std::string tables_markdown(const ExperimentResult& result, int num_worlds) {
 Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   if (options.models.empty()) return Error("experiment: no models given");
   if (options.num_worlds < 1) return Error("experiment: K must be >= 1");
+  // An unusable device is an error before anything is read or trained.
+  auto device = models::parse_device(options.device);
+  if (!device) return Error("experiment: --device: " + device.error());
   const int threads = models::resolve_threads(options.threads);
   models::set_num_threads(threads);
   // Every configuration first, so that a typo fails before hours of training.
@@ -447,6 +523,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     if (!options.overlay.empty()) files.push_back(options.overlay.string());
     auto overrides = options.overrides;
     overrides.push_back("run.threads=" + std::to_string(threads));
+    overrides.push_back("run.device=" + options.device);
     JP_ASSIGN_OR_RETURN(auto config, train::load_train_config_layers(files, overrides));
     configs.push_back(config);
   }
@@ -466,6 +543,18 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     }
   }
   const fs::path val_data = options.data / "val";
+  const fs::path test_data = options.data / "test";
+  std::optional<DirLock> submissions_lock;  // one writer of the submissions folder
+  if (!options.submissions.empty()) {
+    if (!fs::is_directory(test_data, ec)) {
+      return Error(options.data.string() + ": --submissions needs a test/ split");
+    }
+    if (data::is_scene_cache(test_data)) {
+      return Error(test_data.string() + ": submissions need the AV2 scenario files of the test split");
+    }
+    JP_ASSIGN_OR_RETURN(DirLock locked, DirLock::acquire(options.submissions, "submissions folder"));
+    submissions_lock.emplace(std::move(locked));
+  }
   if (data::is_scene_cache(val_data)) {
     return Error(val_data.string() + ": evaluation needs the AV2 scenario files of the val split");
   }
@@ -492,6 +581,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
   }
 
   ExperimentResult result;
+  result.device_name = models::device_name(*device);
   result.markdown = options.out / "tables.md";
   result.json = options.out / "results.json";
   JP_ASSIGN_OR_RETURN(const auto val_index, av2::discover_dataset(val_data));
@@ -554,6 +644,11 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
       r.model = name;
       r.row += job.row_suffix;
       result.table_one.push_back(std::move(r));
+    }
+    if (!options.submissions.empty() && job.row_suffix.empty()) {
+      log::info("experiment: {}: submissions for {}", name, test_data.string());
+      JP_RETURN_IF_ERROR(write_submissions(name, ckpt, test_data, generative, options,
+                                           &result.submissions));
     }
     if (!job.row_suffix.empty()) {  // the seed repeat is not timed again
       JP_RETURN_IF_ERROR(write_results(result, options));

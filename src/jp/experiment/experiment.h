@@ -43,6 +43,7 @@ struct ExperimentOptions {
   std::filesystem::path overlay;        // optional YAML applied on top of every model's config
   std::vector<std::string> overrides;   // key=value, after the overlay
   int threads = 1;                      // torch + OpenBLAS threads; 0: all cores
+  std::string device = "cpu";           // training, evaluation and timing: cpu | cuda | cuda:N
   int num_worlds = 6;                   // K
   int sample_repeats = 3;               // generative models: evaluations with seeds 0..n-1
   int64_t max_timing_scenes = 0;        // scenes timed per model; 0: every validation scene
@@ -53,6 +54,11 @@ struct ExperimentOptions {
   // Trains this model a second time with run.seed + 1 (runs/<name>_seed2) and adds its row, so
   // that the tables show how much a result moves with the seed. Empty: none.
   std::string second_seed_model;
+  // Non-empty: every model's multi-world AV2 submission for the test split (data/test) in this
+  // folder, ready to upload (Table I as the paper made it, on the test server): <model>.parquet,
+  // for a generative model <model>_<a|b>_seed<s>.parquet for variants a and b and sampling
+  // seeds 0..sample_repeats-1.
+  std::filesystem::path submissions;
 };
 
 // A metric over repeated evaluations (one value for deterministic models: std 0).
@@ -98,7 +104,16 @@ struct FigureForecast {
   eval::Forecast forecast;
 };
 
+struct SubmissionFile {
+  std::string model;    // run name
+  std::string variant;  // "", "a" or "b"
+  int seed = 0;
+  std::filesystem::path file;
+  int64_t scenarios = 0, rows = 0;
+};
+
 struct ExperimentResult {
+  std::string device_name;  // what trained, evaluated and timed (models::device_name)
   std::vector<ModelRun> runs;
   // One labelled interaction scene of the validation split (any scene when none is labelled),
   // the same for every model: the one whose worlds are furthest apart (eval::world_spread) in the
@@ -107,6 +122,7 @@ struct ExperimentResult {
   std::vector<FigureForecast> figures;
   std::vector<TableOneRow> table_one;
   std::vector<TableTwoRow> table_two;
+  std::vector<SubmissionFile> submissions;
   std::filesystem::path markdown;  // <out>/tables.md
   std::filesystem::path json;      // <out>/results.json
 };

@@ -13,4 +13,12 @@ namespace jp::models {
 
 Expected<torch::Device> parse_device(const std::string& text);
 
+// What the tables record as the device: the CPU's model name (/proc/cpuinfo) or the GPU's name
+// (the CUDA driver's cuDeviceGetName), e.g. "NVIDIA H100 80GB HBM3 (cuda:0)".
+std::string device_name(const torch::Device& device);
+
+// Waits for the device's queued work (CUDA); nothing on the CPU. Timings around a forward pass
+// call it before and after.
+void synchronize(const torch::Device& device);
+
 }  // namespace jp::models

@@ -31,12 +31,14 @@ struct ExperimentCliOptions {
   std::string overlay;
   std::vector<std::string> set;
   int threads = 1;
+  std::string device = "cpu";
   int num_worlds = 6;
   int sample_repeats = 3;
   int64_t timing_scenes = 0;
   int timing_repeats = 3;
   std::string warm_start;
   std::string second_seed;
+  std::string submissions;
 };
 
 std::vector<std::string> split_list(const std::string& text) {
@@ -101,17 +103,25 @@ int run_experiment_command(const ExperimentCliOptions& cli) {
   options.overlay = cli.overlay;
   options.overrides = cli.set;
   options.threads = cli.threads;
+  options.device = cli.device;
   options.num_worlds = cli.num_worlds;
   options.sample_repeats = cli.sample_repeats;
   options.max_timing_scenes = cli.timing_scenes;
   options.timing_repeats = cli.timing_repeats;
   options.warm_start_from = cli.warm_start;
   options.second_seed_model = cli.second_seed;
+  options.submissions = cli.submissions;
   install_interrupt_handler();  // Ctrl-C stops the current training between steps
   auto result = experiment::run_experiment(options);
   if (!result) throw run_error(result.error());
   std::printf("%s", experiment::tables_markdown(*result, options.num_worlds).c_str());
   std::printf("\ntables -> %s, %s\n", result->markdown.c_str(), result->json.c_str());
+  for (const auto& s : result->submissions) {
+    std::printf("test submission of %s%s: %ld scenarios, %ld rows -> %s\n", s.model.c_str(),
+                s.variant.empty() ? ""
+                                  : (" (" + s.variant + ", seed " + std::to_string(s.seed) + ")").c_str(),
+                static_cast<long>(s.scenarios), static_cast<long>(s.rows), s.file.c_str());
+  }
 #ifdef JP_WITH_RENDER
   write_figures(*result, options.data, options.out);
 #endif
@@ -135,6 +145,11 @@ Command add_experiment_command(CLI::App& root) {
   app->add_option("--set", o->set, "override a configuration key: key=value (repeatable)");
   app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--device", o->device,
+                  "cpu, cuda or cuda:N: training, evaluation and the Table II timing");
+  app->add_option("--submissions", o->submissions,
+                  "also write every model's multi-world AV2 submission for the test split into "
+                  "this folder (generative models: variants a and b, one per sampling seed)");
   app->add_option("--num-worlds", o->num_worlds, "K")->check(CLI::Range(1, 64));
   app->add_option("--sample-repeats", o->sample_repeats,
                   "generative models: evaluations with sampling seeds 0..n-1")
