@@ -47,4 +47,29 @@ AutocastGuard::~AutocastGuard() {
 #endif
 }
 
+AutocastSuspend::AutocastSuspend(const torch::Device& device) {
+#if TORCH_VERSION_MAJOR >= 2
+  type_ = device.type();
+  if (!at::autocast::is_autocast_enabled(type_)) return;
+  at::autocast::set_autocast_enabled(type_, false);
+  suspended_ = true;
+#else
+  (void)device;
+#endif
+}
+
+AutocastSuspend::~AutocastSuspend() {
+#if TORCH_VERSION_MAJOR >= 2
+  if (suspended_) at::autocast::set_autocast_enabled(type_, true);
+#endif
+}
+
+torch::Tensor fp32_input(const torch::Tensor& t) {
+  if (!t.defined() || !t.is_floating_point() || t.scalar_type() == torch::kFloat32 ||
+      t.scalar_type() == torch::kFloat64) {
+    return t;
+  }
+  return t.to(torch::kFloat32);
+}
+
 }  // namespace jp::models

@@ -37,4 +37,24 @@ class AutocastGuard {
   c10::ScalarType previous_dtype_ = c10::ScalarType::BFloat16;
 };
 
+// Autocast off for its lifetime on `device`'s type (nothing when it was off). The trajectory heads
+// run inside one, on fp32 inputs (fp32_input): their outputs are metres, and bf16's 8-bit
+// mantissa would round a 30 m end point to 0.125 m, enough to flip the winner-takes-all choice of
+// the best mode from one step to the next. The heads are a few small matrix products; the
+// encoders and the SFT layers, where the time goes, stay in bf16.
+class AutocastSuspend {
+ public:
+  explicit AutocastSuspend(const torch::Device& device);
+  ~AutocastSuspend();
+  AutocastSuspend(const AutocastSuspend&) = delete;
+  AutocastSuspend& operator=(const AutocastSuspend&) = delete;
+
+ private:
+  bool suspended_ = false;
+  c10::DeviceType type_ = c10::DeviceType::CPU;
+};
+
+// `t` as float32 when it is a lower-precision floating tensor (bf16 / fp16 from autocast).
+torch::Tensor fp32_input(const torch::Tensor& t);
+
 }  // namespace jp::models

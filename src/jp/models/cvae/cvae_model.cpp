@@ -5,6 +5,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
+#include "jp/models/precision.h"
 #include "jp/models/simpl/simpl_model.h"
 
 namespace jp::models {
@@ -191,7 +192,9 @@ ModelOutput CvaeModelImpl::decode(const torch::Tensor& latents, const Encoded& e
   auto actors = enc.actors.unsqueeze(0).expand({copies, -1, -1});
   auto tokens = dec_proj->forward(torch::cat({actors, latents}, -1));  // [C, sum N_a, D]
   auto fused = run_stack(dec_sft, tokens, enc, batch);
-  return pred_net->decode(fused.reshape({-1, fused.size(-1)}));  // [C * sum N_a] rows, K = 1
+  // The trajectory head in fp32 under bf16 autocast (precision.h says why).
+  const AutocastSuspend fp32_head(fused.device());
+  return pred_net->decode(fp32_input(fused).reshape({-1, fused.size(-1)}));  // [C * sum N_a], K = 1
 }
 
 torch::Tensor cvae_world_probabilities(int64_t k) {

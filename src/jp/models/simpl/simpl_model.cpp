@@ -4,6 +4,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/decoders/mlp_decoder.h"
+#include "jp/models/precision.h"
 
 namespace jp::models {
 
@@ -83,7 +84,12 @@ EncoderOutput SimplModelImpl::encode(const data::SceneBatch& batch, bool need_la
 }
 
 ModelOutput SimplModelImpl::forward(const data::SceneBatch& batch, const ForwardOptions&) {
-  return pred_net->forward(encode(batch));
+  EncoderOutput encoded = encode(batch);
+  // The trajectory head in fp32 under bf16 autocast (precision.h says why).
+  const AutocastSuspend fp32_head(encoded.actors.device());
+  encoded.actors = fp32_input(encoded.actors);
+  encoded.lanes = fp32_input(encoded.lanes);
+  return pred_net->forward(encoded);
 }
 
 }  // namespace jp::models
