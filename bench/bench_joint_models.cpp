@@ -8,6 +8,8 @@
 // BM_PaperModelFit/<model>: the same over the grid N_a in {8, 16, 32, 64} x N_l in {32, 64, 128,
 //   256} (median of 3 per point) and the paper's fit T = g0 + ga N_a + gl N_l: counters g0_ms,
 //   ga_ms, gl_ms, r2, mean_ms.
+// --device cuda[:N] (bench_device.h): models and inputs there, the device synchronised before
+// each clock reading.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -20,6 +22,7 @@
 #include "jp/joint/recombination.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
+#include "bench_device.h"
 
 namespace {
 
@@ -40,6 +43,7 @@ std::shared_ptr<jp::models::MotionModelImpl>& model(int index) {
       torch::manual_seed(0);
       auto m = jp::models::make_model(spec);
       m->eval();
+      m->to(jp::bench::device());
       out.push_back(m);
     }
     return out;
@@ -55,14 +59,16 @@ jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
   batch.rpe = {torch::rand({5, na + nl, na + nl})};
   batch.num_actors = {na};
   batch.num_lanes = {nl};
-  return batch;
+  return batch.to(jp::bench::device());
 }
 
 // One inference: forward + world assembly; returns (total ms, assembly ms).
 std::pair<double, double> infer(int index, const jp::data::SceneBatch& batch) {
   c10::InferenceMode guard;
+  jp::bench::sync();
   const auto t0 = Clock::now();
   const auto out = model(index)->forward(batch);
+  jp::bench::sync();
   const auto t1 = Clock::now();
   if (index == 0) {
     // Recombination over every actor of the scene (the paper's post-processing).
@@ -134,4 +140,11 @@ void grid(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_PaperModel)->Apply(grid)->Unit(benchmark::kMillisecond)->MinTime(0.5);
 BENCHMARK(BM_PaperModelFit)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  jp::bench::take_device_flag(&argc, argv);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -9,10 +9,14 @@
 //   (../shared/golden/scenes, or JP_SHARED_DIR); ref_ms = docs/simpl-spec.md §9 Table 3 column (c).
 // BM_SimplForwardVsReferencePath/...: the same grid and scenes, the reference path and the fused
 //   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
+// BM_SimplForwardBatch/<B>/<N_a>/<N_l>: the default forward of B such scenes in one batch;
+//   counter ms_per_scene (B = 1 and 16: the GPU check's "forward time per scene").
 // BM_ActorNetKernelsVsAten/<N_a>: ActorNet alone, its channels-last CPU kernels and the ATen
 //   modules alternately in one loop; ratio = ATen / kernels.
 // Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
 // folded K/V), reference (literal concat + MultiheadAttention, as the Python code).
+// --device cuda[:N] (bench_device.h) runs model and inputs there (the fused CPU kernels fall back
+// to the ATen maths on CUDA tensors); every timed region ends with a device synchronisation.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -28,6 +32,7 @@
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/train/checkpoint_archive.h"
+#include "bench_device.h"
 
 #ifndef JP_SOURCE_DIR
 #error "JP_SOURCE_DIR must be defined by the build"
@@ -47,6 +52,7 @@ jp::models::SimplModel& model() {
     torch::manual_seed(0);
     jp::models::SimplModel m;
     m->eval();
+    m->to(jp::bench::device());
     return m;
   }();
   return instance;
@@ -60,7 +66,7 @@ jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
   batch.rpe = {torch::rand({5, na + nl, na + nl})};
   batch.num_actors = {na};
   batch.num_lanes = {nl};
-  return batch;
+  return batch.to(jp::bench::device());
 }
 
 using Clock = std::chrono::steady_clock;
@@ -73,17 +79,21 @@ void forward_by_stage(const jp::data::SceneBatch& batch, double stage_ms[4]) {
   auto& m = model();
   auto t = Clock::now();
   auto actors = m->actor_net(batch.actors);
+  jp::bench::sync();
   stage_ms[0] += ms_since(t);
   t = Clock::now();
   auto lanes = m->lane_net(batch.lanes);
+  jp::bench::sync();
   stage_ms[1] += ms_since(t);
   t = Clock::now();
   auto fused = m->fusion_net(actors, lanes, batch.rpe, batch.num_actors, batch.num_lanes);
+  jp::bench::sync();
   stage_ms[2] += ms_since(t);
   t = Clock::now();
   jp::models::EncoderOutput encoded{fused.actors, {}, batch.num_actors, batch.num_lanes};
   auto out = m->pred_net->forward(encoded);
   benchmark::DoNotOptimize(out.trajectories.data_ptr());
+  jp::bench::sync();
   stage_ms[3] += ms_since(t);
 }
 
@@ -130,10 +140,12 @@ void run_interleaved(benchmark::State& state, const jp::data::SceneBatch& batch,
     m->set_fusion_path(FusionPath::kReference);
     auto start = Clock::now();
     benchmark::DoNotOptimize(m->forward(batch).trajectories.data_ptr());
+    jp::bench::sync();
     path_ms += ms_since(start);
     m->set_fusion_path(FusionPath::kFused);
     start = Clock::now();
     benchmark::DoNotOptimize(m->forward(batch).trajectories.data_ptr());
+    jp::bench::sync();
     fused_ms += ms_since(start);
   }
   m->set_fusion_path(FusionPath::kFused);
@@ -183,10 +195,12 @@ void run_actor_net(benchmark::State& state, int64_t na) {
     net->set_inference_kernels(false);
     auto start = Clock::now();
     benchmark::DoNotOptimize(net(actors).data_ptr());
+    jp::bench::sync();
     aten_ms += ms_since(start);
     net->set_inference_kernels(true);
     start = Clock::now();
     benchmark::DoNotOptimize(net(actors).data_ptr());
+    jp::bench::sync();
     kernels_ms += ms_since(start);
   }
   const double n = static_cast<double>(state.iterations());
@@ -231,6 +245,50 @@ void register_grid() {
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
       }
+    }
+  }
+}
+
+// B copies of the grid scene as one batch (distinct scenes of the same size cost the same).
+jp::data::SceneBatch batch_of(int64_t b, int64_t na, int64_t nl) {
+  const jp::data::SceneBatch& one = grid_scene(na, nl);
+  jp::data::SceneBatch out;
+  std::vector<torch::Tensor> actors(static_cast<size_t>(b), one.actors);
+  std::vector<torch::Tensor> lanes(static_cast<size_t>(b), one.lanes);
+  out.actors = torch::cat(actors);
+  out.lanes = torch::cat(lanes);
+  for (int64_t i = 0; i < b; ++i) {
+    out.rpe.push_back(one.rpe[0].clone());
+    out.num_actors.push_back(na);
+    out.num_lanes.push_back(nl);
+  }
+  return out;
+}
+
+void register_batches() {
+  for (int64_t b : {1, 16}) {
+    for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {32, 128}, {64, 256}}) {
+      const std::string name = "BM_SimplForwardBatch/" + std::to_string(b) + "/" +
+                               std::to_string(na) + "/" + std::to_string(nl);
+      benchmark::RegisterBenchmark(name.c_str(),
+                                   [b, na = na, nl = nl](benchmark::State& state) {
+                                     c10::InferenceMode guard;
+                                     const auto batch = batch_of(b, na, nl);
+                                     model()->set_fusion_path(FusionPath::kFused);
+                                     for (int warm = 0; warm < 2; ++warm) model()->forward(batch);
+                                     jp::bench::sync();
+                                     for (auto _ : state) {
+                                       benchmark::DoNotOptimize(
+                                           model()->forward(batch).trajectories.data_ptr());
+                                       jp::bench::sync();
+                                     }
+                                     state.counters["ms_per_scene"] = benchmark::Counter(
+                                         static_cast<double>(b) * 1e-3,
+                                         benchmark::Counter::kIsIterationInvariantRate |
+                                             benchmark::Counter::kInvert);
+                                   })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
     }
   }
 }
@@ -300,6 +358,7 @@ void register_scenes() {
     batch.rpe = {rpe->tensor.contiguous()};
     batch.num_actors = {batch.actors.size(0)};
     batch.num_lanes = {batch.lanes.size(0)};
+    batch = batch.to(jp::bench::device());
     const std::string id = file.stem().string().substr(0, 8);
     const auto ref = kReferenceSceneMs.find(id);
     const double ref_ms = ref == kReferenceSceneMs.end() ? 0.0 : ref->second;
@@ -325,9 +384,11 @@ void register_scenes() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  jp::bench::take_device_flag(&argc, argv);
   jp::models::set_num_threads(1);
   (void)model();  // built outside InferenceMode, as the predictor builds its model
   register_grid();
+  register_batches();
   register_threads();
   register_isas();
   register_scenes();

@@ -4,13 +4,17 @@
 // BM_TrainStep/<N_a>/<N_l>: one optimisation step of the full-size SIMPL (D = 128, four SFT
 //   layers) on one scene with random inputs and targets: forward (train mode, factorised SFT
 //   path with autograd), SIMPL loss, backward, Adam step.
-// BM_TrainFromCache/workers:W: training steps fed by data::BatchLoader from a scene cache of the
-//   shared real scenes (16 batches of 16 drawn from them, flip augmentation on), the study's
-//   CPU width (D = 32, one SFT layer): the loader's cost inside training, workers:0 (collate in
-//   the loop) against workers:1 (collated ahead on a worker thread, run.workers' default).
+// BM_TrainFromCache/workers:W/width:D: training steps fed by data::BatchLoader from a scene cache
+//   of the shared real scenes (16 batches of 16 drawn from them, flip augmentation on): at the
+//   study's CPU width (D = 32, one SFT layer) the loader's cost inside training, workers:0 (collate
+//   in the loop) against workers:1 (collated ahead on a worker thread, run.workers' default); at
+//   width 128 the paper's SIMPL (the GPU check's training steps/s at batch 16).
 // BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
 //   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
 //   marginal modes into 6 worlds; ratio = forward / recombination.
+// --device cuda[:N] (bench_device.h): models, inputs and targets there (BM_TrainFromCache collates
+//   into pinned memory and copies each batch over), the device synchronised at every clock
+//   reading.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -23,6 +27,7 @@
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
+#include "bench_device.h"
 #include "shared_scenes.h"
 
 namespace {
@@ -37,7 +42,7 @@ jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
   batch.rpe = {rpe};
   batch.num_actors = {na};
   batch.num_lanes = {nl};
-  return batch;
+  return batch.to(jp::bench::device());
 }
 
 jp::data::SceneTargets random_targets(int64_t na) {
@@ -50,7 +55,7 @@ jp::data::SceneTargets random_targets(int64_t na) {
   t.train_mask = torch::ones({na}, torch::kBool);
   t.yaw_loss_mask = torch::ones({na}, torch::kBool);
   t.num_actors = {na};
-  return t;
+  return t.to(jp::bench::device());
 }
 
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
@@ -61,6 +66,7 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
   model->train();
+  model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
   const auto batch = random_scene(na, nl);
   const auto targets = random_targets(na);
@@ -70,12 +76,15 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
     const auto t0 = Clock::now();
     const auto out = model->forward(batch);
     const auto terms = jp::losses::simpl_loss(out, targets);
+    jp::bench::sync();
     const auto t1 = Clock::now();
     adam.zero_grad();
     terms.loss.backward();
+    jp::bench::sync();
     const auto t2 = Clock::now();
     adam.step();
     benchmark::DoNotOptimize(terms.loss.item<float>());
+    jp::bench::sync();
     const auto t3 = Clock::now();
     forward_s += std::chrono::duration<double>(t1 - t0).count();
     backward_s += std::chrono::duration<double>(t2 - t1).count();
@@ -123,12 +132,17 @@ void BM_TrainFromCache(benchmark::State& state) {
   }
   jp::models::set_num_threads(1);
   torch::manual_seed(0);
-  jp::models::SimplModel model(
-      jp::models::SimplOptions{}.d_actor(32).d_lane(32).d_rpe(32).d_embed(32).n_scene_layer(1));
+  // Width 32 with one SFT layer (the study's), or the paper's SIMPL (width 128, four layers).
+  const int64_t width = state.range(1);
+  auto simpl = jp::models::SimplOptions{};
+  if (width != 128) simpl.d_actor(width).d_lane(width).d_rpe(width).d_embed(width).n_scene_layer(1);
+  jp::models::SimplModel model(simpl);
   model->train();
+  model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
   jp::data::LoaderOptions loader_options;
   loader_options.workers = static_cast<int>(state.range(0));
+  loader_options.collate.pin_memory = jp::bench::device().is_cuda();
   int64_t scenes = 0;
   for (auto _ : state) {
     jp::data::BatchLoader loader(*dataset, batches, loader_options);
@@ -138,21 +152,25 @@ void BM_TrainFromCache(benchmark::State& state) {
         state.SkipWithError(batch.error().c_str());
         return;
       }
-      const auto out = model->forward(batch->inputs);
-      const auto terms = jp::losses::simpl_loss(out, batch->targets);
+      const auto inputs = batch->inputs.to(jp::bench::device());
+      const auto targets = batch->targets.to(jp::bench::device());
+      const auto out = model->forward(inputs);
+      const auto terms = jp::losses::simpl_loss(out, targets);
       adam.zero_grad();
       terms.loss.backward();
       adam.step();
       scenes += batch->inputs.batch_size();
     }
+    jp::bench::sync();
   }
   state.counters["scenes_per_s"] =
       benchmark::Counter(static_cast<double>(scenes), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_TrainFromCache)
-    ->ArgName("workers")
-    ->Arg(0)
-    ->Arg(1)
+    ->ArgNames({"workers", "width"})
+    ->Args({0, 32})
+    ->Args({1, 32})
+    ->Args({1, 128})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
@@ -179,11 +197,13 @@ void BM_ForwardFused(benchmark::State& state) {
   torch::manual_seed(0);
   jp::models::SimplModel model;
   model->eval();
+  model->to(jp::bench::device());
   const auto batch = random_scene(na, nl);
   c10::InferenceMode inference;
   for (auto _ : state) {
     const auto out = model->forward(batch);
     benchmark::DoNotOptimize(out.trajectories.data_ptr<float>());
+    jp::bench::sync();
   }
 }
 BENCHMARK(BM_ForwardFused)
@@ -200,6 +220,7 @@ void BM_ForwardVsRecombine(benchmark::State& state) {
   static jp::models::SimplModel model = [] {
     jp::models::SimplModel m;
     m->eval();
+    m->to(jp::bench::device());
     return m;
   }();
   const auto batch = random_scene(na, 128);
@@ -217,6 +238,7 @@ void BM_ForwardVsRecombine(benchmark::State& state) {
     {
       c10::InferenceMode inference;
       benchmark::DoNotOptimize(model->forward(batch).probs.data_ptr<float>());
+      jp::bench::sync();
     }
     const auto t0 = std::chrono::steady_clock::now();
     const auto worlds = jp::joint::top_k_joint_modes(probs, static_cast<int>(na), 6, 6);
@@ -231,5 +253,12 @@ BENCHMARK(BM_ForwardVsRecombine)->Arg(2)->Arg(10)->Arg(30)->Arg(60)->Unit(benchm
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  jp::bench::take_device_flag(&argc, argv);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
 

@@ -25,3 +25,13 @@ if(JP_WITH_TORCH)
 endif()
 add_subdirectory(cli)
 add_subdirectory(peers)
+if(JP_WITH_TORCH)
+  # The prepared GPU check's dry run (every step on the CPU, few steps): keeps scripts/gpu-check
+  # working between the sessions that have a GPU. Skips (77) without the reference data.
+  add_test(NAME GpuCheck.DryRun
+           COMMAND ${CMAKE_COMMAND} -E env JP_BUILD_DIR=${PROJECT_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR}/scripts/gpu-check --dry-run
+                   ${CMAKE_CURRENT_BINARY_DIR}/gpu-check-dry-run)
+  set_tests_properties(GpuCheck.DryRun PROPERTIES SKIP_RETURN_CODE 77 LABELS "long" TIMEOUT 600
+                       RUN_SERIAL TRUE)
+endif()

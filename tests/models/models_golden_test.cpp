@@ -2,9 +2,11 @@
 // loading the reference's own checkpoint, and the eval-mode outputs and intermediates on every
 // shared scenario, for all three fusion paths.
 #include <gtest/gtest.h>
+#include <torch/cuda.h>
 #include <torch/torch.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -252,6 +254,44 @@ TEST_F(SimplGoldenTest, BatchOfAllScenariosEqualsPerScene) {
     const auto one = out.scene(static_cast<int64_t>(b));
     EXPECT_LT(max_abs_diff(one.trajectories, all[b].golden.at("out_reg")), 1e-4) << all[b].id;
     EXPECT_LT(max_abs_diff(one.probs, all[b].golden.at("out_cls")), 1e-4) << all[b].id;
+  }
+}
+
+// On a GPU (skipped without one): every path on CUDA tensors (the fused CPU kernels fall back to
+// the ATen maths) gives the reference's outputs and the CPU's to 1e-4; JP_CUDA_DEVICE picks the
+// device (default cuda:0). scripts/gpu-check runs it.
+TEST_F(SimplGoldenTest, CudaOutputsEqualTheCpusAndTheReference) {
+  if (!torch::cuda::is_available()) GTEST_SKIP() << "no CUDA device (this LibTorch or machine)";
+  const char* env = std::getenv("JP_CUDA_DEVICE");
+  const torch::Device cuda(env != nullptr && *env != '\0' ? env : "cuda:0");
+  SimplModel gpu;
+  {
+    torch::NoGradGuard no_grad;
+    const auto params = model()->named_parameters();
+    auto target = gpu->named_parameters();
+    for (const auto& p : params) target[p.key()].copy_(p.value());
+  }
+  gpu->eval();
+  gpu->to(cuda);
+  const auto all = scenes();
+  ASSERT_FALSE(all.empty());
+  for (const auto& scene : all) {
+    torch::NoGradGuard no_grad;
+    model()->set_fusion_path(FusionPath::kFused);
+    const auto cpu_out = model()->forward(scene.batch);
+    for (auto path : {FusionPath::kReference, FusionPath::kFactorized, FusionPath::kFused}) {
+      gpu->set_fusion_path(path);
+      const auto out = gpu->forward(scene.batch.to(cuda));
+      const auto reg = out.trajectories.cpu(), cls = out.probs.cpu();
+      std::printf("cuda %s %-10s reg vs cpu %.2e, vs reference %.2e\n",
+                  scene.id.substr(0, 8).c_str(), to_string(path),
+                  max_abs_diff(reg, cpu_out.trajectories),
+                  max_abs_diff(reg, scene.golden.at("out_reg")));
+      EXPECT_LT(max_abs_diff(reg, cpu_out.trajectories), 1e-4) << scene.id << " " << to_string(path);
+      EXPECT_LT(max_abs_diff(cls, cpu_out.probs), 1e-4) << scene.id << " " << to_string(path);
+      EXPECT_LT(max_abs_diff(reg, scene.golden.at("out_reg")), 1e-4) << scene.id;
+      EXPECT_LT(max_abs_diff(cls, scene.golden.at("out_cls")), 1e-4) << scene.id;
+    }
   }
 }
 

@@ -106,6 +106,36 @@ TEST(Trainer, LearnsDeterministicallyAndWritesTheRunFolder) {
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
 }
 
+// The loader's workers change where batches are collated, never what is trained: 0, 1 and 3
+// workers (with flip augmentation, so that the coins are exercised) give bit-identical runs.
+TEST(Trainer, LoaderWorkersDoNotChangeTheRun) {
+  std::vector<TrainSummary> summaries;
+  std::vector<std::vector<torch::Tensor>> weights;
+  for (const int workers : {0, 1, 3}) {
+    auto config = tiny_config();
+    config.run.epochs = 2;
+    config.run.workers = workers;
+    config.data.augment = true;
+    config.data.flip_probability = 0.5;
+    const auto dir = jp::testing::make_temp_dir("jp-run-workers");
+    auto trainer = Trainer::create(config, data(), dir, false);
+    ASSERT_TRUE(trainer) << trainer.error();
+    auto summary = (*trainer)->run();
+    ASSERT_TRUE(summary) << summary.error();
+    summaries.push_back(*summary);
+    weights.push_back(params(**trainer));
+  }
+  for (size_t w = 1; w < summaries.size(); ++w) {
+    for (size_t e = 0; e < 2; ++e) {
+      EXPECT_EQ(summaries[w].history[e].train_loss, summaries[0].history[e].train_loss) << w;
+      EXPECT_EQ(summaries[w].history[e].val.minfde_k, summaries[0].history[e].val.minfde_k) << w;
+    }
+    for (size_t i = 0; i < weights[0].size(); ++i) {
+      EXPECT_TRUE(torch::equal(weights[w][i], weights[0][i])) << w << " " << i;
+    }
+  }
+}
+
 TEST(Trainer, ResumeContinuesExactlyLikeTheUninterruptedRun) {
   const auto full_dir = jp::testing::make_temp_dir("jp-run-full");
   const auto cut_dir = jp::testing::make_temp_dir("jp-run-cut");

@@ -297,7 +297,8 @@ Expected<TrainConfig> load_train_config_text(const std::string& text, const std:
 
 bool resumable_key(const std::string& key) {
   return key == "run.epochs" || key == "run.threads" || key == "run.device" ||
-         key == "run.val_every" || key == "run.val_batch_size" || key == "model.fusion_path";
+         key == "run.workers" || key == "run.val_every" || key == "run.val_batch_size" ||
+         key == "model.fusion_path";
 }
 
 namespace {
