@@ -20,6 +20,12 @@ if(JP_WITH_TORCH)
   add_dependencies(experiment_test jointpred)
 endif()
 if(JP_WITH_TORCH)
+  jp_add_test(export_test SOURCES export_test.cpp
+              DEPS jp::train nlohmann_json::nlohmann_json LABELS unit TORCH)
+  target_compile_definitions(export_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")
+  add_dependencies(export_test jointpred)
+endif()
+if(JP_WITH_TORCH)
   jp_add_test(distributed_test SOURCES distributed_test.cpp
               DEPS jp::train nlohmann_json::nlohmann_json LABELS unit TORCH)
   target_compile_definitions(distributed_test PRIVATE JP_BINARY="$<TARGET_FILE:jointpred>")

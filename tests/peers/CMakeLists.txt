@@ -5,7 +5,7 @@ set(JP_PEERS_PYTHON "${PROJECT_BINARY_DIR}/venv/bin/python" CACHE FILEPATH
 set(jp_peer_cases jointpred_reads_pyarrow pyarrow_reads_scenarios)
 if(JP_WITH_TORCH)  # the cases that train a tiny model, predict and evaluate
   list(APPEND jp_peer_cases av2_reads_submissions av2_reads_cvae_submission av2_metrics
-    av2_reads_experiment_submissions)
+    av2_reads_experiment_submissions torch_loads_exports)
 endif()
 foreach(case IN LISTS jp_peer_cases)
   add_test(NAME Peers.${case}

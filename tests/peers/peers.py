@@ -36,6 +36,10 @@ class Failure(Exception):
     pass
 
 
+class Skip(Exception):
+    """A case whose peer or data is not here (exit code 77: ctest reports it skipped)."""
+
+
 def check(condition, message):
     if not condition:
         raise Failure(message)
@@ -273,6 +277,86 @@ def case_av2_reads_experiment_submissions(args, work):
     print(f"av2 read {len(files)} experiment submissions of the {len(test_ids)} test scenarios")
 
 
+def case_torch_loads_exports(args, work):
+    """`jointpred export`, read by PyTorch itself (torch.load with weights_only=True, the default
+    of current torch): the reference checkpoint written back in its own format equals the
+    original tensor for tensor, and its Adam state loads into torch.optim.Adam and steps; a
+    jointpred SIMPL trained one step from it keeps the reference's names and shapes with its
+    new weights and Adam moments; a Multi-MLP's state dict holds what its checkpoint holds."""
+    try:
+        import torch
+    except ImportError as error:
+        print(f"skipped: {error} (the wheel's build, JP_TORCH=pip scripts/setup, has torch)")
+        raise Skip()
+    if args.shared_dir is None:
+        print("skipped: no reference data (JP_SHARED_DIR)")
+        raise Skip()
+    golden = pathlib.Path(args.shared_dir) / "golden" / "simpl_av2_random_seed0.ckpt"
+    load = lambda path: torch.load(path, map_location="cpu", weights_only=True)
+    reference = load(golden)
+    args.binary.run("export", "--checkpoint", golden, "--format", "simpl-ckpt",
+                    "--out", work / "simpl.ckpt")
+    exported = load(work / "simpl.ckpt")
+    check(set(exported) == {"epoch", "state_dict", "opt_state"}, f"keys {sorted(exported)}")
+    check(list(exported["state_dict"]) == list(reference["state_dict"]), "parameter names")
+    for name, tensor in reference["state_dict"].items():
+        got = exported["state_dict"][name]
+        check(got.dtype == tensor.dtype and torch.equal(got, tensor), f"{name} differs")
+    for index, state in reference["opt_state"]["state"].items():
+        got = exported["opt_state"]["state"][index]
+        check(torch.equal(got["exp_avg"], state["exp_avg"]) and
+              torch.equal(got["exp_avg_sq"], state["exp_avg_sq"]) and
+              float(got["step"]) == float(state["step"]), f"Adam state {index} differs")
+    params = [torch.nn.Parameter(t.clone()) for t in exported["state_dict"].values()]
+    adam = torch.optim.Adam(params)
+    adam.load_state_dict(exported["opt_state"])
+    for p in params:
+        p.grad = torch.ones_like(p)
+    adam.step()
+    check(len(adam.state) == len(params), "Adam did not step every parameter")
+
+    # One step of jointpred's trainer from the golden weights, exported again.
+    tree = work / "tree" / "train"
+    tree.mkdir(parents=True)
+    scene = sorted((pathlib.Path(args.shared_dir) / "data" / "av2").iterdir())[0]
+    (tree / scene.name).symlink_to(scene)
+    args.binary.run("train", "--config", pathlib.Path(args.source_dir) / "configs" / "simpl.yaml",
+                    "--init", golden, "--data", work / "tree", "--out", work / "run", "--no-val",
+                    "--threads", "1", "--set", "run.epochs=1", "--set", "run.batch_size=1",
+                    "--set", "data.augment=false")
+    args.binary.run("export", "--checkpoint", work / "run" / "last.ckpt", "--format", "simpl-ckpt",
+                    "--out", work / "trained.ckpt")
+    trained = load(work / "trained.ckpt")
+    ours = load(work / "run" / "last.ckpt")  # jointpred's own checkpoint is a torch archive too
+    check(trained["epoch"] == 1, f"epoch {trained['epoch']}")
+    check([(k, v.shape) for k, v in trained["state_dict"].items()] ==
+          [(k, v.shape) for k, v in reference["state_dict"].items()], "names or shapes differ")
+    check(all(torch.equal(trained["state_dict"][k], v) for k, v in ours["model"].items()),
+          "exported weights differ from the checkpoint's")
+    check(any(not torch.equal(trained["state_dict"][k], v)
+              for k, v in reference["state_dict"].items()), "the step changed no weight")
+    check(len(trained["opt_state"]["state"]) == 240 and
+          all(float(s["step"]) == 1.0 for s in trained["opt_state"]["state"].values()),
+          "Adam state of the trained model")
+
+    # Any other model: a plain state dict with its side file.
+    data = synth(args.binary, work / "data", 8)
+    args.binary.run("train", "--config", "paper/multi_mlp", "--data", data, "--out", work / "mm",
+                    "--threads", "1", "--set", "run.epochs=1", "--set", "model.d_embed=16",
+                    "--set", "model.n_scene_layer=1", "--set", "model.n_scene_head=2",
+                    "--set", "run.batch_size=4", "--set", "data.max_train_scenes=4")
+    args.binary.run("export", "--checkpoint", work / "mm" / "last.ckpt", "--format", "state-dict",
+                    "--out", work / "mm.pt")
+    plain = load(work / "mm.pt")
+    side = json.loads((work / "mm.pt.json").read_text())
+    mm = load(work / "mm" / "last.ckpt")["model"]
+    check([t["name"] for t in side["tensors"]] == list(plain) == list(mm), "state dict names")
+    check(all(list(plain[t["name"]].shape) == t["shape"] for t in side["tensors"]), "shapes")
+    check(all(torch.equal(plain[k], v) for k, v in mm.items()), "state dict values")
+    print(f"torch {torch.__version__} loaded the exports: {len(reference['state_dict'])} reference "
+          f"tensors equal, Adam stepped, {len(plain)} Multi-MLP tensors")
+
+
 def ground_truth(scenario, track_ids):
     """[M, 60, 2] future positions of the tracks from av2's loader; None when one lacks a step."""
     by_id = {t.track_id: t for t in scenario.tracks}
@@ -404,6 +488,8 @@ def main():
         except Failure as failure:
             print(f"FAILED: {failure}")
             return 1
+        except Skip:
+            return SKIP
     return 0
 
 

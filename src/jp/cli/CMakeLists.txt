@@ -11,7 +11,8 @@ target_link_libraries(jointpred PRIVATE jp::core jp::io jp::av2 jp::synth CLI11:
 set_target_properties(jointpred PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 if(JP_WITH_TORCH)
   target_sources(jointpred PRIVATE commands/preprocess.cpp commands/train.cpp
-                                   commands/predict.cpp commands/eval.cpp commands/experiment.cpp)
+                                   commands/predict.cpp commands/eval.cpp commands/experiment.cpp
+                                   commands/export.cpp)
   target_link_libraries(jointpred PRIVATE jp::data jp::models jp::train jp::predict jp::experiment)
   target_compile_definitions(jointpred PRIVATE JP_WITH_TORCH=1)
 endif()

@@ -43,6 +43,7 @@ Command add_train_command(CLI::App& root);       // only with JP_WITH_TORCH
 Command add_predict_command(CLI::App& root);     // only with JP_WITH_TORCH
 Command add_eval_command(CLI::App& root);        // only with JP_WITH_TORCH
 Command add_experiment_command(CLI::App& root);  // only with JP_WITH_TORCH
+Command add_export_command(CLI::App& root);      // only with JP_WITH_TORCH
 Command add_render_command(CLI::App& root);      // only with JP_WITH_RENDER
 Command add_plot_run_command(CLI::App& root);    // only with JP_WITH_RENDER
 

@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
       jp::cli::add_predict_command(root),
       jp::cli::add_eval_command(root),
       jp::cli::add_experiment_command(root),
+      jp::cli::add_export_command(root),
 #endif
   };
 

@@ -397,6 +397,19 @@ Status load_reference_checkpoint(const std::filesystem::path& path, torch::nn::M
   return Status::ok();
 }
 
+Status save_reference_checkpoint(const std::filesystem::path& path,
+                                 const ReferenceCheckpoint& checkpoint) {
+  auto root = Value::dict();
+  root->set("epoch", Value::integer(checkpoint.epoch));
+  root->set("state_dict", from_state_dict(checkpoint.state_dict));
+  root->set("opt_state", from_adam_state(checkpoint.opt_state));
+  return write_torch_archive(path, *root);
+}
+
+Status save_state_dict_file(const std::filesystem::path& path, const StateDict& state) {
+  return write_torch_archive(path, *from_state_dict(state));
+}
+
 Status save_checkpoint(const std::filesystem::path& path, const TrainingCheckpoint& checkpoint) {
   auto root = Value::dict();
   root->set("format", Value::string(kCheckpointFormat));

@@ -79,6 +79,16 @@ Expected<ReferenceCheckpoint> read_reference_checkpoint(const std::filesystem::p
 // The state dict of a reference checkpoint (key `state_dict`) or of a plain {name: tensor} file.
 Expected<StateDict> read_state_dict_file(const std::filesystem::path& path);
 
+// ---- writing files the Python reference loads (`jointpred export`) ----
+
+// {epoch, state_dict (an OrderedDict), opt_state (torch.optim.Adam.state_dict())}, as the
+// reference's save_ckpt writes it: its own `torch.load` + `load_state_dict` calls read it.
+// Written atomically.
+Status save_reference_checkpoint(const std::filesystem::path& path,
+                                 const ReferenceCheckpoint& checkpoint);
+// A plain {name: tensor} OrderedDict (what `torch.save(model.state_dict(), path)` writes).
+Status save_state_dict_file(const std::filesystem::path& path, const StateDict& state);
+
 // ---- module / optimizer mapping ----
 
 // Parameters then buffers of `module`, by their registered names, in registration order.
