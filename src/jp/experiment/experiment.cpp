@@ -172,8 +172,9 @@ struct ModelEvaluation {
   std::vector<eval::Forecast> first;  // the forecasts of the first evaluation (seed 0, variant a)
 };
 
-Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path& ckpt,
-                                         const fs::path& val_data, bool generative,
+Expected<ModelEvaluation> evaluate_model(const std::string& name, Predictor& predictor,
+                                         const fs::path& ckpt, const fs::path& val_data,
+                                         bool generative,
                                          const Labels& labels, const ExperimentOptions& options) {
   ModelEvaluation evaluation;
   const PaperModel* paper = find_paper_model(name);
@@ -201,7 +202,7 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path
       p.seed = static_cast<uint64_t>(seed);
       p.mean_first = mean_first;
       p.show_progress = false;
-      JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(p));
+      JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(predictor, p));
       JP_RETURN_IF_ERROR(add_samples(predicted.forecasts, labels, &samples));
       if (evaluation.first.empty()) evaluation.first = std::move(predicted.forecasts);
     }
@@ -212,8 +213,9 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, const fs::path
 }
 
 // The model's multi-world submissions for the test split (ExperimentOptions::submissions).
-Status write_submissions(const std::string& name, const fs::path& ckpt, const fs::path& test_data,
-                         bool generative, const ExperimentOptions& options,
+Status write_submissions(const std::string& name, Predictor& predictor, const fs::path& ckpt,
+                         const fs::path& test_data, bool generative,
+                         const ExperimentOptions& options,
                          std::vector<SubmissionFile>* files) {
   std::vector<std::optional<bool>> variants = {std::nullopt};
   if (generative) variants = {false, true};
@@ -230,7 +232,7 @@ Status write_submissions(const std::string& name, const fs::path& ckpt, const fs
       p.mean_first = mean_first;
       p.with_gt = false;
       p.show_progress = false;
-      JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(p));
+      JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(predictor, p));
       if (predicted.forecasts.empty()) {
         return Error(test_data.string() + ": no test scenario could be predicted for " + name);
       }
@@ -282,18 +284,17 @@ Expected<std::vector<TimingScene>> load_timing_scenes(const fs::path& val_data, 
 }
 
 // Per scene: model forward (batch of one) + world assembly, the median of `repeats` runs.
-Expected<eval::TimingFit> time_model(const fs::path& ckpt, const std::vector<TimingScene>& scenes,
+Expected<eval::TimingFit> time_model(Predictor& predictor, const std::vector<TimingScene>& scenes,
                                      const ExperimentOptions& options) {
-  JP_ASSIGN_OR_RETURN(auto loaded, predict::load_model(ckpt));
-  const auto assembly = loaded.joint ? joint::WorldAssembly::kScene : joint::WorldAssembly::kRecombine;
+  const auto assembly =
+      predictor.joint() ? joint::WorldAssembly::kScene : joint::WorldAssembly::kRecombine;
   models::ForwardOptions forward;
-  forward.num_samples = loaded.model->generative() ? options.num_worlds : 0;
+  forward.num_samples = predictor.generative() ? options.num_worlds : 0;
   JP_ASSIGN_OR_RETURN(const torch::Device device, models::parse_device(options.device));
-  loaded.model->to(device);
   torch::manual_seed(0);
   auto once = [&](const TimingScene& s) {
     const auto outputs =
-        predict::run_model(*loaded.model, std::span(&s.scene, 1), 1, device, forward);
+        predict::run_model(predictor.model(), std::span(&s.scene, 1), 1, device, forward);
     auto marginal = predict::to_marginal_forecast(s.scenario, s.scene, outputs[0]);
     return joint::assemble_worlds(marginal, assembly, options.num_worlds).num_worlds;
   };
@@ -628,8 +629,13 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     const fs::path ckpt = run_dir / train::kLastCheckpointName;
     const bool generative = config.model.kind == "cvae";
     log::info("experiment: {}: evaluating on {}", name, val_data.string());
-    JP_ASSIGN_OR_RETURN(auto evaluation,
-                        evaluate_model(job.model, ckpt, val_data, generative, labels, options));
+    // One open model for the evaluations, the submissions and the timing.
+    PredictorOptions opened;
+    opened.device = options.device;
+    opened.threads = options.threads;
+    JP_ASSIGN_OR_RETURN(Predictor predictor, Predictor::open(ckpt, opened));
+    JP_ASSIGN_OR_RETURN(auto evaluation, evaluate_model(job.model, predictor, ckpt, val_data,
+                                                        generative, labels, options));
     if (result.figure_scenario_id.empty()) {
       if (const auto* f = eval::most_spread_forecast(evaluation.first, labels)) {
         result.figure_scenario_id = f->scenario_id;
@@ -647,7 +653,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     }
     if (!options.submissions.empty() && job.row_suffix.empty()) {
       log::info("experiment: {}: submissions for {}", name, test_data.string());
-      JP_RETURN_IF_ERROR(write_submissions(name, ckpt, test_data, generative, options,
+      JP_RETURN_IF_ERROR(write_submissions(name, predictor, ckpt, test_data, generative, options,
                                            &result.submissions));
     }
     if (!job.row_suffix.empty()) {  // the seed repeat is not timed again
@@ -655,7 +661,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
       continue;
     }
     log::info("experiment: {}: timing {} scenes", name, timing_scenes.size());
-    JP_ASSIGN_OR_RETURN(auto fit, time_model(ckpt, timing_scenes, options));
+    JP_ASSIGN_OR_RETURN(auto fit, time_model(predictor, timing_scenes, options));
     const PaperModel* paper = find_paper_model(job.model);
     result.table_two.push_back({name, paper ? std::string(paper->timing_row) : name, fit});
     JP_RETURN_IF_ERROR(write_results(result, options));  // partial results survive a later failure

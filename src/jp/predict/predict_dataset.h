@@ -13,6 +13,7 @@
 #include "jp/core/status.h"
 #include "jp/eval/forecast.h"
 #include "jp/joint/recombination.h"
+#include "jp/predict/session.h"
 #include "jp/scene/scene_options.h"
 
 namespace jp::predict {
@@ -50,7 +51,12 @@ struct PredictResult {
   double assemble_seconds = 0;  // back-transform + world assembly
 };
 
+// Opens the checkpoint (jp::Predictor) and predicts the data set.
 Expected<PredictResult> predict_dataset(const PredictOptions& options);
+// The same with a model already open: checkpoint, device, threads, batch_size and scene of
+// `options` are the Predictor's, not read here. Callers that predict several times (seeds,
+// variants, splits) open the model once.
+Expected<PredictResult> predict_dataset(Predictor& predictor, const PredictOptions& options);
 
 // The --worlds choice: "auto" (nullopt: what the model was trained for) or a WorldAssembly name.
 Expected<std::optional<joint::WorldAssembly>> parse_worlds_choice(const std::string& text);
