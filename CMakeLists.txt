@@ -29,6 +29,7 @@ endif()
 
 enable_testing()
 add_subdirectory(src/jp)
+include(JpInstall)
 if(JP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

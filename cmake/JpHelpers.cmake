@@ -9,13 +9,18 @@ endif()
 # jp_add_library(<stage> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TORCH])
 # One library per pipeline stage: target jp_<stage>, alias jp::<stage>, sources under src/jp/<stage>.
 # TORCH links LibTorch publicly and gives the target the shared precompiled torch header.
+# Every stage is installed and exported as jointpred::<stage> (cmake/JpInstall.cmake).
 function(jp_add_library stage)
   cmake_parse_arguments(ARG "TORCH" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   set(target jp_${stage})
   add_library(${target} STATIC ${ARG_SOURCES})
   add_library(jp::${stage} ALIAS ${target})
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS} jp_warnings)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
+                                              $<INSTALL_INTERFACE:include/jointpred>)
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS}
+                                                              $<BUILD_INTERFACE:jp_warnings>)
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${stage})
+  set_property(GLOBAL APPEND PROPERTY JP_INSTALL_TARGETS ${target})
   if(ARG_TORCH)
     target_link_libraries(${target} PUBLIC jp_torch)
     target_precompile_headers(${target} REUSE_FROM jp_torch_pch)

@@ -26,6 +26,15 @@ endif()
 add_subdirectory(cli)
 add_subdirectory(peers)
 if(JP_WITH_TORCH)
+  # cmake --install, then examples/predict_scenario built against the install with
+  # find_package(jointpred), predicting like the CLI.
+  add_test(NAME Install.ExampleProjectPredictsLikeTheCli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-test)
+  set_tests_properties(Install.ExampleProjectPredictsLikeTheCli PROPERTIES LABELS "unit"
+                       TIMEOUT 600)
+endif()
+if(JP_WITH_TORCH)
   # The prepared GPU check's dry run (every step on the CPU, few steps): keeps scripts/gpu-check
   # working between the sessions that have a GPU. Skips (77) without the reference data.
   add_test(NAME GpuCheck.DryRun
