@@ -10,7 +10,7 @@
 //   first scene; its steady-state time is BM_MarginalSceneCost/08a8b0c9).
 // BM_MarginalSceneCost/<scene>: SIMPL's call for one scene (the marginal cost of one more real
 //   scene in `jointpred predict`, file reading aside) next to the reference's preprocessing +
-//   forward of the same scene (golden timing.md, (a) driver + (c) forward): counter ratio.
+//   forward of the same scene (docs/simpl-spec.md §9 Table 3, (a) driver + (c) forward): ratio.
 // Command: OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 build/bin/bench_latency (JP_SHARED_DIR).
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -36,7 +36,7 @@ using Clock = std::chrono::steady_clock;
 const char* const kModels[] = {"marginal_recombination", "joint_loss", "multi_mlp",
                                "anchor_transformer", "cvae_small_beta"};
 
-// golden/timing.md: (a) preprocessing driver + (c) forward, ms, per scenario id prefix.
+// docs/simpl-spec.md §9 Table 3: (a) preprocessing driver + (c) forward, ms, per scenario.
 const std::map<std::string, double> kReferenceMs = {
     {"08a8b0c9", 178.17 + 69.01},  {"0a0a2bb7", 183.63 + 182.20}, {"0a0af725", 160.93 + 654.53},
     {"0a1e6f0a", 251.99 + 189.03}, {"194e339a", 218.34 + 96.25},  {"24520ce8", 496.79 + 206.01},
