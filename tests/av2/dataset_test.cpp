@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/scenario_source.h"
 #include "support/shared_dir.h"
 
 namespace jp::av2 {
@@ -66,6 +67,54 @@ TEST(Dataset, DiscoversAv2TreeAndSkipsBrokenScenarios) {
   EXPECT_EQ(train, 3);
   EXPECT_EQ(loaded, 4);
   EXPECT_EQ(failed, 1);
+}
+
+// ScenarioSource walks the same tree: what loads is visited in order, discovery's incomplete
+// folders and the corrupt file are kept as skips with their reasons, a scenario the caller
+// rejects is counted as skipped too, and the summary says what the numbers cover.
+TEST(ScenarioSource, VisitsWhatLoadsAndCountsEverySkip) {
+  JP_REQUIRE_SHARED();
+  const auto root = jp::testing::make_temp_dir("jp-source");
+  copy_shared(root, "train", 3);
+  const std::string id_a = "11111111-2222-4333-8444-555555555555";
+  fs::create_directories(root / "train" / id_a);
+  std::ofstream(root / "train" / id_a / ("log_map_archive_" + id_a + ".json")) << "{}";
+  const std::string id_c = "11111111-2222-4333-8444-777777777777";
+  fs::create_directories(root / "train" / id_c);
+  std::ofstream(root / "train" / id_c / ("scenario_" + id_c + ".parquet")) << "PAR1 not really";
+  std::ofstream(root / "train" / id_c / ("log_map_archive_" + id_c + ".json")) << "{}";
+
+  auto source = ScenarioSource::open(root);
+  ASSERT_TRUE(source) << source.error();
+  EXPECT_EQ(source->size(), 4);  // 3 real + the corrupt one; the incomplete folder is a skip
+  std::vector<std::string> visited;
+  ASSERT_TRUE(source->for_each([&](int64_t i, LoadedScenario& loaded) -> Status {
+    visited.push_back(loaded.scenario.scenario_id);
+    EXPECT_EQ(loaded.scenario.scenario_id, source->files()[static_cast<size_t>(i)].scenario_id);
+    if (visited.size() == 2) source->skip(i, "rejected by the caller");
+    return {};
+  }));
+  EXPECT_EQ(visited.size(), 3u);
+  EXPECT_EQ(source->num_loaded(), 2);
+  ASSERT_EQ(source->skipped().size(), 3u);
+  EXPECT_NE(source->skipped()[0].error.find("scenario_" + id_a + ".parquet: missing"),
+            std::string::npos);
+  EXPECT_EQ(source->skipped()[1].error, "rejected by the caller");  // the 2nd, in path order
+  EXPECT_NE(source->skipped()[2].error.find("not a Parquet file"), std::string::npos)
+      << source->skipped()[2].error;  // the corrupt one sorts last
+  EXPECT_EQ(source->summary().rfind("2 of 5 scenarios (3 skipped; first: ", 0), 0u)
+      << source->summary();
+  // An error from the visitor stops the walk.
+  auto again = ScenarioSource::open(root, {.max_scenarios = 2});
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->size(), 2);
+  int calls = 0;
+  const Status stopped = again->for_each([&](int64_t, LoadedScenario&) -> Status {
+    ++calls;
+    return Error{"enough"};
+  });
+  EXPECT_FALSE(stopped);
+  EXPECT_EQ(calls, 1);
 }
 
 TEST(Dataset, SingleFolderAndSingleFile) {

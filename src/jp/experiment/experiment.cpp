@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/scenario_source.h"
 #include "jp/av2/submission.h"
 #include "jp/core/dir_lock.h"
 #include "jp/core/file_util.h"
@@ -269,14 +270,20 @@ struct TimingScene {
 };
 
 Expected<std::vector<TimingScene>> load_timing_scenes(const fs::path& val_data, int64_t limit) {
-  JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(val_data));
+  JP_ASSIGN_OR_RETURN(auto source, av2::ScenarioSource::open(val_data));
   std::vector<TimingScene> out;
-  for (const auto& files : index.scenarios) {
+  for (int64_t i = 0; i < source.size(); ++i) {
     if (limit > 0 && static_cast<int64_t>(out.size()) >= limit) break;
-    auto loaded = av2::load_scenario(files);
-    if (!loaded) continue;
+    auto loaded = source.load(i);
+    if (!loaded) {
+      source.skip(i, loaded.error());
+      continue;
+    }
     auto built = scene::build_simpl_scene(loaded->scenario, loaded->map, {});
-    if (!built) continue;
+    if (!built) {
+      source.skip(i, built.error());
+      continue;
+    }
     out.push_back({std::move(loaded->scenario), data::to_scene_tensors(*built)});
   }
   if (out.empty()) return Error(val_data.string() + ": no scene to time");
@@ -322,13 +329,14 @@ Expected<eval::TimingFit> time_model(Predictor& predictor, const std::vector<Tim
 // The constant-velocity reference row: one world per scenario, every scored actor extrapolated
 // from its last observed state (predict::constant_velocity_forecast).
 Expected<TableOneRow> constant_velocity_row(const fs::path& val_data, const Labels& labels) {
-  JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(val_data));
+  JP_ASSIGN_OR_RETURN(auto source, av2::ScenarioSource::open(val_data));
   std::vector<eval::Forecast> forecasts;
-  for (const auto& files : index.scenarios) {
-    auto loaded = av2::load_scenario(files);
-    if (!loaded || !loaded->scenario.has_future()) continue;
-    forecasts.push_back(predict::constant_velocity_forecast(loaded->scenario));
-  }
+  JP_RETURN_IF_ERROR(source.for_each([&](int64_t, av2::LoadedScenario& loaded) -> Status {
+    if (loaded.scenario.has_future()) {
+      forecasts.push_back(predict::constant_velocity_forecast(loaded.scenario));
+    }
+    return {};
+  }));
   RowSamples samples;
   JP_RETURN_IF_ERROR(add_samples(forecasts, labels, &samples));
   TableOneRow row;

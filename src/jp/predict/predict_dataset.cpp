@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/scenario_source.h"
 #include "jp/core/log.h"
 #include "jp/core/progress.h"
 #include "jp/data/scene_tensors.h"
@@ -59,17 +60,15 @@ Expected<PredictResult> predict_dataset(Predictor& predictor, const PredictOptio
     log::warn("predict: {} was trained with the marginal loss; its scene probabilities (pooled "
               "mode scores) were never trained", options.checkpoint.string());
   }
-  JP_ASSIGN_OR_RETURN(auto index, av2::discover_dataset(options.data));
+  JP_ASSIGN_OR_RETURN(auto source,
+                      av2::ScenarioSource::open(options.data, {options.max_scenarios}));
   PredictResult result;
   result.model_description = predictor.description();
   result.worlds = *assembly;
-  for (const auto& s : index.skipped) result.skipped.push_back({s.path.string(), s.error});
-  auto scenarios = index.scenarios;
-  if (options.max_scenarios > 0 && static_cast<int64_t>(scenarios.size()) > options.max_scenarios) {
-    scenarios.resize(static_cast<size_t>(options.max_scenarios));
-  }
+  for (const auto& s : source.skipped()) result.skipped.push_back({s.path.string(), s.error});
+  const auto& scenarios = source.files();
   std::unique_ptr<Progress> progress;
-  if (options.show_progress) progress = std::make_unique<Progress>("predict", static_cast<int64_t>(scenarios.size()));
+  if (options.show_progress) progress = std::make_unique<Progress>("predict", source.size());
 
   // One seeded stream of latent samples over the whole data set: the first batch seeds it.
   worlds.seed = options.seed;
@@ -79,9 +78,9 @@ Expected<PredictResult> predict_dataset(Predictor& predictor, const PredictOptio
     auto t0 = Clock::now();
     std::vector<av2::LoadedScenario> loaded;
     for (size_t i = begin; i < end; ++i) {
-      auto files = av2::load_scenario(scenarios[i]);
+      auto files = source.load(static_cast<int64_t>(i));
       if (!files) {
-        log::warn("skipping {}: {}", scenarios[i].scenario_id, files.error());
+        source.skip(static_cast<int64_t>(i), files.error());
         result.skipped.push_back({scenarios[i].scenario_id, files.error()});
         continue;
       }

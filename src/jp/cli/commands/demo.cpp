@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/scenario_source.h"
 #include "jp/av2/scenario_summary.h"
 #include "jp/cli/command.h"
 #include "jp/core/dir_lock.h"
@@ -123,21 +124,14 @@ std::vector<std::string> run_synth_stage(DemoContext& context) {
 }
 
 std::vector<std::string> run_inspect_stage(DemoContext& context) {
-  const auto index = av2::discover_dataset(context.data_dir);
-  if (!index) throw CommandError("demo: " + index.error());
-  std::vector<av2::SkippedScenario> skipped = index->skipped;
+  auto source = av2::ScenarioSource::open(context.data_dir);
+  if (!source) throw CommandError("demo: " + source.error());
   std::array<int64_t, av2::kNumObjectTypes> tracks_by_type{};
   std::array<int64_t, av2::kNumTrackCategories> tracks_by_category{};
   int64_t loaded = 0, tracks = 0, rows = 0, future_rows = 0, lanes = 0, intersection_lanes = 0;
   int64_t crossings = 0, with_future = 0;
-  for (const av2::ScenarioFiles& files : index->scenarios) {
-    auto scenario = av2::load_scenario(files);
-    if (!scenario) {
-      log::warn("skipping {}", scenario.error());
-      skipped.push_back({files.dir, scenario.error()});
-      continue;
-    }
-    const av2::ScenarioSummary s = av2::summarize(scenario->scenario, scenario->map);
+  Status walked = source->for_each([&](int64_t, av2::LoadedScenario& scenario) -> Status {
+    const av2::ScenarioSummary s = av2::summarize(scenario.scenario, scenario.map);
     ++loaded;
     tracks += s.num_tracks;
     rows += s.num_rows;
@@ -149,7 +143,10 @@ std::vector<std::string> run_inspect_stage(DemoContext& context) {
     for (int t = 0; t < av2::kNumObjectTypes; ++t) tracks_by_type[t] += s.tracks_by_object_type[t];
     for (int c = 0; c < av2::kNumTrackCategories; ++c)
       tracks_by_category[c] += s.tracks_by_category[c];
-  }
+    return {};
+  });
+  if (!walked) throw CommandError("demo: " + walked.message());
+  const std::vector<av2::SkippedScenario>& skipped = source->skipped();
   if (loaded == 0)
     throw CommandError("demo: no scenario under " + context.data_dir.string() + " could be loaded");
   std::string types;

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "jp/av2/dataset.h"
+#include "jp/av2/scenario_source.h"
 #include "jp/av2/scenario_summary.h"
 #include "jp/cli/command.h"
 #include "jp/core/log.h"
@@ -88,24 +89,21 @@ void print_text(const av2::ScenarioSummary& s, const std::string& split) {
 }
 
 int run_inspect(const InspectOptions& options) {
-  auto index = av2::discover_dataset(options.path);
-  if (!index) throw CommandError(index.error());
+  auto source = av2::ScenarioSource::open(options.path);
+  if (!source) throw CommandError(source.error());
 
-  std::vector<av2::SkippedScenario> skipped = index->skipped;
   // A single scenario that fails to load is a failed command (one error line), not a data set
   // with a skip.
-  const bool single = index->scenarios.size() + index->skipped.size() == 1;
+  const bool single = source->size() + static_cast<int64_t>(source->skipped().size()) == 1;
+  if (single && source->size() == 1) {
+    if (auto loaded = source->load(0); !loaded) throw CommandError(loaded.error());
+  }
   nlohmann::ordered_json scenarios_json = nlohmann::ordered_json::array();
   int64_t loaded_count = 0, total_tracks = 0, total_rows = 0, total_scored = 0, total_lanes = 0;
   std::array<int64_t, av2::kNumTrackCategories> total_by_category{};
-  for (const auto& files : index->scenarios) {
-    auto loaded = av2::load_scenario(files);
-    if (!loaded) {
-      if (single) throw CommandError(loaded.error());
-      log::warn("skipping {}", loaded.error());
-      skipped.push_back({files.dir, loaded.error()});
-      continue;
-    }
+  Status walked = source->for_each([&](int64_t i, av2::LoadedScenario& loaded_scenario) -> Status {
+    const av2::LoadedScenario* loaded = &loaded_scenario;
+    const av2::ScenarioFiles& files = source->files()[static_cast<size_t>(i)];
     const auto summary = av2::summarize(loaded->scenario, loaded->map);
     ++loaded_count;
     total_tracks += summary.num_tracks;
@@ -123,7 +121,10 @@ int run_inspect(const InspectOptions& options) {
     } else {
       print_text(summary, files.split);
     }
-  }
+    return {};
+  });
+  if (!walked) throw CommandError(walked.message());
+  const std::vector<av2::SkippedScenario>& skipped = source->skipped();
   if (single && loaded_count == 0) throw CommandError(skipped.front().error);
 
   if (options.json) {
