@@ -46,7 +46,7 @@ static_assert(sizeof(ShardHeader) == 64);
 struct RecordHeader {
   char magic[4];
   uint32_t meta_bytes;
-  uint64_t record_bytes;
+  uint64_t record_bytes;  // the record decompressed: this header + meta + sections (its layout)
   int32_t num_actors;
   int32_t num_lanes;
   int32_t history_steps;
@@ -362,7 +362,6 @@ Expected<SceneTensors> decode_cache_record(std::span<const uint8_t> stored, std:
                 (ZSTD_isError(unpacked) ? ZSTD_getErrorName(unpacked) : "short frame") + ")");
   }
   const c10::Storage& bytes = buffer.storage();
-  const size_t offset = 0;
 
   SceneTensors out;
   out.has_future = header.has_future != 0;
@@ -390,7 +389,7 @@ Expected<SceneTensors> decode_cache_record(std::span<const uint8_t> stored, std:
   const auto& sec = layout.sections;
   // Views of the (read-only) bytes, sharing the storage that keeps the mapping alive.
   const auto view = [&](SectionId id, std::initializer_list<int64_t> sizes, torch::Dtype dtype) {
-    return storage_view(bytes, offset + sec[id].offset, dtype, sizes);
+    return storage_view(bytes, sec[id].offset, dtype, sizes);
   };
   out.orig = view(kOrig, {2}, torch::kFloat32);
   out.rot = view(kRot, {2, 2}, torch::kFloat32);
