@@ -4,6 +4,8 @@
 // every timed region is closed by models::synchronize, so that a time covers the work queued.
 #pragma once
 
+#include <benchmark/benchmark.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -43,6 +45,16 @@ inline void take_device_flag(int* argc, char** argv) {
   }
   *argc = out;
   argv[out] = nullptr;
+}
+
+// The main() of a model benchmark: --device, then Google Benchmark's own flags and run.
+inline int run_benchmarks(int argc, char** argv) {
+  take_device_flag(&argc, argv);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
 }
 
 }  // namespace jp::bench

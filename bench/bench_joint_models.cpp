@@ -140,11 +140,4 @@ void grid(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_PaperModel)->Apply(grid)->Unit(benchmark::kMillisecond)->MinTime(0.5);
 BENCHMARK(BM_PaperModelFit)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-int main(int argc, char** argv) {
-  jp::bench::take_device_flag(&argc, argv);
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return jp::bench::run_benchmarks(argc, argv); }

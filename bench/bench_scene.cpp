@@ -133,16 +133,7 @@ void BM_Loader(benchmark::State& state) {
     return;
   }
   constexpr int64_t kEpoch = 512, kBatch = 16;
-  std::vector<std::vector<int64_t>> batches;
-  uint64_t mix = 12345;
-  for (int64_t b = 0; b < kEpoch / kBatch; ++b) {
-    std::vector<int64_t> batch;
-    for (int64_t i = 0; i < kBatch; ++i) {
-      mix = mix * 6364136223846793005ull + 1442695040888963407ull;
-      batch.push_back(static_cast<int64_t>((mix >> 33) % static_cast<uint64_t>(dataset->size())));
-    }
-    batches.push_back(std::move(batch));
-  }
+  const auto batches = jp::bench::random_batches(kEpoch / kBatch, kBatch, dataset->size(), 12345);
   jp::data::LoaderOptions loader_options;
   loader_options.workers = static_cast<int>(state.range(0));
   int64_t scenes = 0;

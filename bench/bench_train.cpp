@@ -123,13 +123,7 @@ void BM_TrainFromCache(benchmark::State& state) {
     state.SkipWithError(dataset.error().c_str());
     return;
   }
-  std::vector<std::vector<int64_t>> batches;
-  std::mt19937 rng(7);
-  for (int b = 0; b < 16; ++b) {
-    std::vector<int64_t> batch;
-    for (int i = 0; i < 16; ++i) batch.push_back(static_cast<int64_t>(rng() % dataset->size()));
-    batches.push_back(std::move(batch));
-  }
+  const auto batches = jp::bench::random_batches(16, 16, dataset->size(), 7);
   jp::models::set_num_threads(1);
   torch::manual_seed(0);
   // Width 32 with one SFT layer (the study's), or the paper's SIMPL (width 128, four layers).
@@ -253,12 +247,5 @@ BENCHMARK(BM_ForwardVsRecombine)->Arg(2)->Arg(10)->Arg(30)->Arg(60)->Unit(benchm
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  jp::bench::take_device_flag(&argc, argv);
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+int main(int argc, char** argv) { return jp::bench::run_benchmarks(argc, argv); }
 

@@ -28,6 +28,21 @@ struct SharedScenes {
   std::string error;                // non-empty: no scenes (the cause)
 };
 
+// `count` batches of `batch` indices into [0, scenes), a fixed pseudo-random draw.
+inline std::vector<std::vector<int64_t>> random_batches(int64_t count, int64_t batch,
+                                                        int64_t scenes, uint64_t seed) {
+  std::vector<std::vector<int64_t>> out;
+  for (int64_t b = 0; b < count; ++b) {
+    std::vector<int64_t> indices;
+    for (int64_t i = 0; i < batch; ++i) {
+      seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+      indices.push_back(static_cast<int64_t>((seed >> 33) % static_cast<uint64_t>(scenes)));
+    }
+    out.push_back(std::move(indices));
+  }
+  return out;
+}
+
 inline SharedScenes load_shared_scenes(const std::string& cache_name) {
   SharedScenes out;
   auto index = av2::discover_dataset(shared_root() / "data" / "av2");

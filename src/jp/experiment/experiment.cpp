@@ -173,6 +173,22 @@ struct ModelEvaluation {
   std::vector<eval::Forecast> first;  // the forecasts of the first evaluation (seed 0, variant a)
 };
 
+// What one evaluation or submission of a model predicts: `data` with sampling seed `seed`.
+predict::PredictOptions predict_options(const fs::path& ckpt, const fs::path& data, int seed,
+                                        std::optional<bool> mean_first,
+                                        const ExperimentOptions& options) {
+  predict::PredictOptions p;
+  p.checkpoint = ckpt;
+  p.data = data;
+  p.threads = options.threads;
+  p.device = options.device;
+  p.num_worlds = options.num_worlds;
+  p.seed = static_cast<uint64_t>(seed);
+  p.mean_first = mean_first;
+  p.show_progress = false;
+  return p;
+}
+
 Expected<ModelEvaluation> evaluate_model(const std::string& name, Predictor& predictor,
                                          const fs::path& ckpt, const fs::path& val_data,
                                          bool generative,
@@ -194,15 +210,7 @@ Expected<ModelEvaluation> evaluate_model(const std::string& name, Predictor& pre
     RowSamples samples;
     const int repeats = generative ? std::max(1, options.sample_repeats) : 1;
     for (int seed = 0; seed < repeats; ++seed) {
-      predict::PredictOptions p;
-      p.checkpoint = ckpt;
-      p.data = val_data;
-      p.threads = options.threads;
-      p.device = options.device;
-      p.num_worlds = options.num_worlds;
-      p.seed = static_cast<uint64_t>(seed);
-      p.mean_first = mean_first;
-      p.show_progress = false;
+      const auto p = predict_options(ckpt, val_data, seed, mean_first, options);
       JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(predictor, p));
       JP_RETURN_IF_ERROR(add_samples(predicted.forecasts, labels, &samples));
       if (evaluation.first.empty()) evaluation.first = std::move(predicted.forecasts);
@@ -223,16 +231,8 @@ Status write_submissions(const std::string& name, Predictor& predictor, const fs
   for (const auto& mean_first : variants) {
     const int seeds = generative ? std::max(1, options.sample_repeats) : 1;
     for (int seed = 0; seed < seeds; ++seed) {
-      predict::PredictOptions p;
-      p.checkpoint = ckpt;
-      p.data = test_data;
-      p.threads = options.threads;
-      p.device = options.device;
-      p.num_worlds = options.num_worlds;
-      p.seed = static_cast<uint64_t>(seed);
-      p.mean_first = mean_first;
+      auto p = predict_options(ckpt, test_data, seed, mean_first, options);
       p.with_gt = false;
-      p.show_progress = false;
       JP_ASSIGN_OR_RETURN(auto predicted, predict::predict_dataset(predictor, p));
       if (predicted.forecasts.empty()) {
         return Error(test_data.string() + ": no test scenario could be predicted for " + name);
