@@ -106,6 +106,29 @@ TEST(TorchArchiveTest, RoundTripsEverySupportedValue) {
   EXPECT_TRUE(same(*root, **back));
 }
 
+// A checkpoint saved from GPU tensors (storage location "cuda:0", as the reference's own GPU
+// training writes them) is read onto the CPU with the same values, on any build: the bytes do
+// not depend on the device; the location is kept as read.
+TEST(TorchArchiveTest, CudaStorageLocationsAreReadOntoTheCpu) {
+  auto root = Value::dict(/*ordered=*/true);
+  const auto w = torch::randn({4, 3});
+  auto tensor = Value::from_tensor(w);
+  tensor->location = "cuda:0";
+  root->set("w", tensor);
+  const auto dir = jp::testing::make_temp_dir("jp-cuda-location");
+  ASSERT_TRUE(write_torch_archive(dir / "gpu.pt", *root));
+  auto back = read_torch_archive(dir / "gpu.pt");
+  ASSERT_TRUE(back) << back.error();
+  const Value* read = (*back)->find("w");
+  ASSERT_NE(read, nullptr);
+  EXPECT_EQ(read->location, "cuda:0");
+  EXPECT_TRUE(read->tensor.device().is_cpu());
+  EXPECT_TRUE(torch::equal(read->tensor, w));
+  auto state = read_state_dict_file(dir / "gpu.pt");
+  ASSERT_TRUE(state) << state.error();
+  EXPECT_TRUE(torch::equal(state->at(0).second, w));
+}
+
 TEST(TorchArchiveTest, LibTorchReadsWhatWeWrite) {
   // An independent reader (LibTorch's torch::pickle_load) on our writer's output.
   auto root = Value::dict();

@@ -232,6 +232,7 @@ ValuePtr Unpickler::persistent_load(const ValuePtr& pid) {
   if (!data) fail(data.error());
   auto storage = make(Value::Kind::kStorage);
   storage->tensor = std::move(data).value();
+  storage->location = location->string_value;
   storages_[key->string_value] = storage;
   return storage;
 }
@@ -279,7 +280,9 @@ ValuePtr Unpickler::rebuild_tensor(const std::vector<ValuePtr>& args) {
   }
   auto t = empty ? torch::empty(size, storage->tensor.options())
                  : storage->tensor.as_strided(size, stride, offset);
-  return Value::from_tensor(t);
+  auto tensor = Value::from_tensor(t);
+  tensor->location = storage->location;
+  return tensor;
 }
 
 ValuePtr Unpickler::reduce(const ValuePtr& callable, const ValuePtr& args) {
@@ -540,7 +543,7 @@ class Pickler {
     byte(')');
     byte('R');
   }
-  void tensor(const torch::Tensor& t) {
+  void tensor(const torch::Tensor& t, const std::string& location) {
     const char* storage = storage_name(t.scalar_type());
     JP_CHECK(storage != nullptr, "pickle: unsupported tensor dtype ", t.scalar_type());
     auto data = t.detach().to(torch::kCPU).contiguous().clone();
@@ -548,12 +551,12 @@ class Pickler {
     storages_->push_back({key, data});
     global("torch._utils", "_rebuild_tensor_v2");
     byte('(');
-    // persistent id ('storage', torch.<Type>Storage, key, 'cpu', numel)
+    // persistent id ('storage', torch.<Type>Storage, key, location, numel)
     byte('(');
     string("storage");
     global("torch", storage);
     string(key);
-    string("cpu");
+    string(location);
     integer(data.numel());
     byte('t');
     byte('Q');
@@ -602,7 +605,7 @@ class Pickler {
           byte('u');
         }
         break;
-      case Value::Kind::kTensor: tensor(v.tensor); break;
+      case Value::Kind::kTensor: tensor(v.tensor, v.location); break;
       case Value::Kind::kStorage:
       case Value::Kind::kGlobal:
         JP_CHECK(false, "pickle: cannot write a bare ", v.kind_name());

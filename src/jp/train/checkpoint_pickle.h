@@ -48,6 +48,10 @@ struct Value {
   std::vector<std::pair<ValuePtr, ValuePtr>> entries;   // kDict, insertion order
   bool ordered = false;                                 // kDict from collections.OrderedDict
   torch::Tensor tensor;                                 // kTensor; kStorage: flat [numel]
+  // kTensor, kStorage: the storage location torch.save recorded ("cpu", "cuda:0", ...). The
+  // data is always read onto the CPU (as torch.load with map_location="cpu"); the writer
+  // records this string.
+  std::string location = "cpu";
 
   static ValuePtr none();
   static ValuePtr boolean(bool value);
