@@ -72,7 +72,7 @@ std::pair<double, double> infer(int index, const jp::data::SceneBatch& batch) {
   const auto t1 = Clock::now();
   if (index == 0) {
     // Recombination over every actor of the scene (the paper's post-processing).
-    const auto probs = out.probs.to(torch::kFloat64).contiguous();
+    const auto probs = out.probs.to(torch::kCPU, torch::kFloat64).contiguous();  // host copy
     const auto* p = probs.data_ptr<double>();
     const auto modes = jp::joint::top_k_joint_modes(
         std::span<const double>(p, static_cast<size_t>(probs.numel())),
