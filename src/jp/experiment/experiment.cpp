@@ -244,7 +244,7 @@ Status write_submissions(const std::string& name, Predictor& predictor, const fs
       }
       SubmissionFile file;
       file.model = name;
-      file.variant = mean_first ? (*mean_first ? "b" : "a") : "";
+      if (mean_first) file.variant = *mean_first ? "b" : "a";
       file.seed = seed;
       file.file = options.submissions /
                   (name + (generative ? "_" + file.variant + "_seed" + std::to_string(seed) : "") +
