@@ -18,7 +18,10 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
+#include <fstream>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -169,21 +172,92 @@ BENCHMARK(BM_TrainFromCache)
     ->UseRealTime();
 
 // BM_TrainStepPath/<path>/<N_a>/<N_l>: the same step with the SFT layers on path 0 (reference:
-// the reference's own [N, N, 3D] maths, in process) or 1 (factorized, the trainer's default), and
+// the reference's own [N, N, 3D] maths, in process), 1 (factorized: the same maths as ATen ops
+// under autograd) or 2 (fused: the pair chain as one autograd function, the trainer's default), and
 // BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
 // the training issue (training step / reference step, training step / inference forward).
 void BM_TrainStepPath(benchmark::State& state) {
-  const auto path = state.range(0) == 0 ? jp::models::FusionPath::kReference
-                                        : jp::models::FusionPath::kFactorized;
+  const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
+                    : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
+                                          : jp::models::FusionPath::kFused;
   run_train_steps(state, path, state.range(1), state.range(2));
   state.SetLabel(jp::models::to_string(path));
 }
 BENCHMARK(BM_TrainStepPath)
-    ->ArgsProduct({{0, 1}, {16}, {64}})
-    ->ArgsProduct({{0, 1}, {32}, {128}})
-    ->ArgsProduct({{0, 1}, {64}, {256}})
+    ->ArgsProduct({{0, 1, 2}, {16}, {64}})
+    ->ArgsProduct({{0, 1, 2}, {32}, {128}})
+    ->ArgsProduct({{0, 1, 2}, {64}, {256}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// BM_TrainStepReal/<path>: the golden learning curve's step, on the shared real scenes: one
+// full batch of the four curve scenes (08a8b0c9, 0a0a2bb7, 194e339a, 24520ce8; 15-20 actors and
+// 58-75 lanes each), eval mode (no dropout), SIMPL loss, backward, Adam, with the SFT layers on
+// path 0 (reference, in process), 1 (factorized) or 2 (fused, the trainer's default). Counter
+// python_ms: the median `seconds` of the reference's own Python step on that batch
+// (golden/training/reference_curve_4dev.jsonl, another run on this machine class).
+void BM_TrainStepReal(benchmark::State& state) {
+  static const jp::bench::SharedScenes shared = jp::bench::load_shared_scenes("jp-bench-real");
+  if (!shared.error.empty()) {
+    state.SkipWithError(("shared scenes: " + shared.error + " (set JP_SHARED_DIR)").c_str());
+    return;
+  }
+  auto dataset = jp::data::SceneDataset::open(shared.cache_dir, {});
+  if (!dataset) {
+    state.SkipWithError(dataset.error().c_str());
+    return;
+  }
+  std::vector<int64_t> indices;
+  for (const char* prefix : {"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}) {
+    for (size_t i = 0; i < shared.scenarios.size(); ++i) {
+      if (shared.scenarios[i].scenario.scenario_id.rfind(prefix, 0) == 0) {
+        indices.push_back(static_cast<int64_t>(i));
+      }
+    }
+  }
+  if (indices.size() != 4) {
+    state.SkipWithError("the four curve scenes are not all in the shared data");
+    return;
+  }
+  auto batch = dataset->collate_with_targets(indices);
+  if (!batch) {
+    state.SkipWithError(batch.error().c_str());
+    return;
+  }
+  const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
+                    : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
+                                          : jp::models::FusionPath::kFused;
+  jp::models::set_num_threads(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
+  model->eval();
+  model->to(jp::bench::device());
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
+  const auto inputs = batch->inputs.to(jp::bench::device());
+  const auto targets = batch->targets.to(jp::bench::device());
+  for (auto _ : state) {
+    const auto out = model->forward(inputs);
+    const auto terms = jp::losses::simpl_loss(out, targets);
+    adam.zero_grad();
+    terms.loss.backward();
+    adam.step();
+    benchmark::DoNotOptimize(terms.loss.item<float>());
+    jp::bench::sync();
+  }
+  std::vector<double> python;
+  std::ifstream curve(jp::bench::shared_root() / "golden" / "training" /
+                      "reference_curve_4dev.jsonl");
+  for (std::string line; std::getline(curve, line);) {
+    const auto key = line.find("\"seconds\": ");
+    if (key != std::string::npos) python.push_back(std::stod(line.substr(key + 11)));
+  }
+  if (!python.empty()) {
+    std::sort(python.begin(), python.end());
+    state.counters["python_ms"] = 1e3 * python[python.size() / 2];
+  }
+  state.SetLabel(jp::models::to_string(path));
+}
+BENCHMARK(BM_TrainStepReal)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardFused(benchmark::State& state) {
   jp::models::set_num_threads(1);

@@ -113,6 +113,35 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
   }
 }
 
+TEST(SftKernelsTest, TransposedGemmAccumulatesATransposeBForEveryIsaAndShape) {
+  torch::manual_seed(4);
+  // M: D = 128 and remainders of every block size (8 / 6 / 4 rows, then 4, 2, 1); N: panels of 32
+  // and a remainder vector of 16; K: none, one, and more pair rows than a tile.
+  for (KernelIsa isa : supported_isas()) {
+    for (int64_t m : {1, 3, 7, 13, 37, 128}) {
+      for (int64_t n : {16, 48, 128}) {
+        for (int64_t k : {0, 1, 5, 513}) {
+          SCOPED_TRACE(std::string(kernels::isa_name(isa)) + " M " + std::to_string(m) + " N " +
+                       std::to_string(n) + " K " + std::to_string(k));
+          // A and B as column slices of wider rows (lda > M, ldb > N).
+          auto a_wide = torch::randn({k, m + 3});
+          auto b_wide = torch::randn({k, n + 16});
+          auto a = a_wide.narrow(1, 0, m);
+          auto b = b_wide.narrow(1, 16, n);
+          auto c0 = torch::randn({m, n});
+          auto c = c0.clone();
+          kernels::gemm_tn_acc(a_wide.data_ptr<float>(), m + 3, b_wide.data_ptr<float>() + 16,
+                               n + 16, c.data_ptr<float>(), m, n, k, isa);
+          auto expected = c0.to(torch::kDouble) + at::mm(a.t().to(torch::kDouble),
+                                                         b.to(torch::kDouble));
+          EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected),
+                    2e-5 * std::sqrt(double(k + 1)));
+        }
+      }
+    }
+  }
+}
+
 TEST(SftKernelsTest, PackingRejectsUnsupportedShapesClearly) {
   auto w = torch::randn({24, 8});
   try {

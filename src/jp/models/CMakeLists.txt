@@ -13,6 +13,8 @@ jp_add_library(models
     layers/multihead_attention.cpp
     layers/sft_kernels.cpp
     layers/packed_linear.cpp
+    layers/sft_train_kernels.cpp
+    layers/sft_train.cpp
     layers/sft_layer.cpp
     simpl/actor_net.cpp
     simpl/lane_net.cpp
@@ -29,4 +31,5 @@ jp_add_library(models
 # The fused SFT kernels use 64-byte GCC vectors in always-inlined helpers inside target_clones
 # functions; GCC's note that such returns would change the ABI without AVX-512 does not apply.
 set_source_files_properties(layers/sft_kernels.cpp layers/conv1d_kernels.cpp
+                            layers/sft_train_kernels.cpp
                             PROPERTIES COMPILE_OPTIONS -Wno-psabi)

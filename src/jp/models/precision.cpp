@@ -64,6 +64,15 @@ AutocastSuspend::~AutocastSuspend() {
 #endif
 }
 
+bool autocast_active(const torch::Device& device) {
+#if TORCH_VERSION_MAJOR >= 2
+  return at::autocast::is_autocast_enabled(device.type());
+#else
+  (void)device;
+  return false;
+#endif
+}
+
 torch::Tensor fp32_input(const torch::Tensor& t) {
   if (!t.defined() || !t.is_floating_point() || t.scalar_type() == torch::kFloat32 ||
       t.scalar_type() == torch::kFloat64) {

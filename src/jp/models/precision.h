@@ -54,6 +54,10 @@ class AutocastSuspend {
   c10::DeviceType type_ = c10::DeviceType::CPU;
 };
 
+// Whether autocast is on for `device`'s type now (always false on LibTorch 1.13, where jointpred
+// never turns it on).
+bool autocast_active(const torch::Device& device);
+
 // `t` as float32 when it is a lower-precision floating tensor (bf16 / fp16 from autocast).
 torch::Tensor fp32_input(const torch::Tensor& t);
 

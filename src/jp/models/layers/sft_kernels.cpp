@@ -15,33 +15,6 @@ namespace {
 using namespace vec8;
 constexpr int64_t kMaxDim = 1024;
 
-// LayerNorm statistics of the row x[0, nv * 8): two passes, like the variance torch uses.
-JP_INLINE void moments(const float* x, int nv, float inv_dim, float eps, float* mean,
-                       float* rstd) {
-  Vec s0 = {}, s1 = {};
-  int k = 0;
-  for (; k + 1 < nv; k += 2) {
-    s0 += load(x + k * kLanes);
-    s1 += load(x + (k + 1) * kLanes);
-  }
-  if (k < nv) s0 += load(x + k * kLanes);
-  const float m = hsum(s0 + s1) * inv_dim;
-  const Vec mv = splat(m);
-  Vec q0 = {}, q1 = {};
-  for (k = 0; k + 1 < nv; k += 2) {
-    const Vec c0 = load(x + k * kLanes) - mv;
-    const Vec c1 = load(x + (k + 1) * kLanes) - mv;
-    q0 += c0 * c0;
-    q1 += c1 * c1;
-  }
-  if (k < nv) {
-    const Vec c = load(x + k * kLanes) - mv;
-    q0 += c * c;
-  }
-  *mean = m;
-  *rstd = 1.f / std::sqrt(hsum(q0 + q1) * inv_dim + eps);
-}
-
 // out = act((x - mean) * rstd * gamma + beta); x may be out.
 template <bool Relu>
 JP_INLINE void normalize(const float* x, float mean, float rstd, const float* gamma,
@@ -218,43 +191,8 @@ void check_dim(int64_t dim) {
 }
 
 
-typedef int Ivec __attribute__((vector_size(32)));
-
-// exp(x) for x <= 0 on 8 lanes: x = n ln2 + r with |r| <= ln2 / 2, exp(r) by a degree-6
-// polynomial (relative error ~1e-7), 2^n from the exponent bits. Inputs below -87 give exp(-87).
-JP_INLINE Vec exp_nonpositive(Vec x) {
-  x = x < -87.f ? splat(-87.f) : x;
-  const Vec magic = splat(12582912.f);  // 1.5 * 2^23: adding it rounds to an integer
-  const Vec t = x * 1.44269504f + magic;
-  const Vec n = t - magic;
-  const Vec r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
-  Vec y = splat(1.9875691500e-4f);
-  y = y * r + 1.3981999507e-3f;
-  y = y * r + 8.3334519073e-3f;
-  y = y * r + 4.1665795894e-2f;
-  y = y * r + 1.6666665459e-1f;
-  y = y * r + 5.0000001201e-1f;
-  y = y * (r * r) + r + 1.f;
-  const Ivec bits = (__builtin_convertvector(n, Ivec) + 127) << 23;
-  Vec scale;
-  __builtin_memcpy(&scale, &bits, sizeof scale);
-  return y * scale;
-}
 
 static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are one vector");
-
-// The eight head scores qk[h, :] . x of one memory row, as one vector.
-template <int V>
-JP_INLINE Vec head_scores(const float* qk, const float* x, int nv, int64_t dim) {
-  Vec acc[kAttentionHeads] = {};
-  for (int k = 0; k < (V > 0 ? V : nv); ++k) {
-    const Vec xv = load(x + k * kLanes);
-    for (int h = 0; h < kAttentionHeads; ++h) acc[h] += load(qk + h * dim + k * kLanes) * xv;
-  }
-  Vec s;
-  for (int h = 0; h < kAttentionHeads; ++h) s[h] = hsum(acc[h]);
-  return s;
-}
 
 // Per receiver, three passes over its memory rows: the head scores of every sender (and their
 // maximum), the softmax weights, then the weighted sums one 8-float column block at a time with
@@ -498,6 +436,66 @@ JP_INLINE void memory_edge_dispatch(const MemoryEdgeTile& t) {
   }
 }
 
+// ---- C += A^T B with A and B read in place ------------------------------------------------------
+//
+// For weight gradients: A [K, M] and B [K, N] row-major (pair rows x features), C [M, N]. The
+// register tile is MR rows of C x NV vectors of columns; at each k it broadcasts MR consecutive
+// floats of A's row k (the transposed read is a contiguous one) and loads NV vectors of B's row k.
+template <class V, int MR, int NV>
+JP_INLINE void micro_tile_tn(const float* a, int64_t lda, const float* b, int64_t ldb, int64_t k,
+                             float* c, int64_t ldc) {
+  constexpr int L = kVecLanes<V>;
+  V acc[MR][NV];
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) acc[r][v] = V{};
+  }
+#pragma GCC unroll 4
+  for (int64_t kk = 0; kk < k; ++kk) {
+    V bv[NV];
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) bv[v] = vload<V>(b + kk * ldb + v * L);
+    const float* ak = a + kk * lda;
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r) {
+      const V av = V{} + ak[r];
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
+    }
+  }
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) {
+      vstore<V>(c + r * ldc + v * L, vload<V>(c + r * ldc + v * L) + acc[r][v]);
+    }
+  }
+}
+
+// Rows r0 .. r0 + MR of C, all N columns: panels of NV vectors, then single vectors.
+template <class V, int MR, int NV>
+JP_INLINE void row_block_tn(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                            int64_t n, int64_t k) {
+  constexpr int L = kVecLanes<V>;
+  int64_t col = 0;
+  for (; col + NV * L <= n; col += NV * L) {
+    micro_tile_tn<V, MR, NV>(a, lda, b + col, ldb, k, c + col, n);
+  }
+  for (; col < n; col += L) micro_tile_tn<V, MR, 1>(a, lda, b + col, ldb, k, c + col, n);
+}
+
+// All M rows: blocks of MR, the rest in blocks of 4, 2 and 1 (M is usually D = 128).
+template <class V, int MR, int NV>
+JP_INLINE void gemm_tn_impl(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                            int64_t m, int64_t n, int64_t k) {
+  int64_t r = 0;
+  for (; r + MR <= m; r += MR) row_block_tn<V, MR, NV>(a + r, lda, b, ldb, c + r * n, n, k);
+  for (; r + 4 <= m; r += 4) row_block_tn<V, 4, NV>(a + r, lda, b, ldb, c + r * n, n, k);
+  for (; r + 2 <= m; r += 2) row_block_tn<V, 2, NV>(a + r, lda, b, ldb, c + r * n, n, k);
+  for (; r < m; ++r) row_block_tn<V, 1, NV>(a + r, lda, b, ldb, c + r * n, n, k);
+}
+
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define JP_TARGET_AVX512 __attribute__((target("arch=x86-64-v4")))
 #define JP_TARGET_AVX2 __attribute__((target("arch=x86-64-v3")))
@@ -520,6 +518,22 @@ JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) {
   memory_edge_dispatch<TileAvx2>(t);
 }
 #endif
+#ifdef JP_HAVE_ISA_VARIANTS
+// AVX-512: 8 x 32 (16 zmm accumulators); AVX2: 6 x 16 (12 ymm).
+JP_TARGET_AVX512 void gemm_tn_avx512(const float* a, int64_t lda, const float* b, int64_t ldb,
+                                     float* c, int64_t m, int64_t n, int64_t k) {
+  gemm_tn_impl<Vec16, 8, 2>(a, lda, b, ldb, c, m, n, k);
+}
+JP_TARGET_AVX2 void gemm_tn_avx2(const float* a, int64_t lda, const float* b, int64_t ldb,
+                                 float* c, int64_t m, int64_t n, int64_t k) {
+  gemm_tn_impl<Vec, 6, 2>(a, lda, b, ldb, c, m, n, k);
+}
+#endif
+void gemm_tn_generic(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                     int64_t m, int64_t n, int64_t k) {
+  gemm_tn_impl<Vec, 4, 1>(a, lda, b, ldb, c, m, n, k);
+}
+
 void gemm_generic(const float* a, int64_t m, const PackedB& b, const float* bias, float* c) {
   gemm_impl<TileGeneric>(a, m, b, bias, c);
 }
@@ -638,6 +652,20 @@ void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bi
     case KernelIsa::kAvx2: return gemm_avx2(a, m, b, bias, c);
 #endif
     default: return gemm_generic(a, m, b, bias, c);
+  }
+}
+
+void gemm_tn_acc(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t m,
+                 int64_t n, int64_t k, KernelIsa isa) {
+  JP_CHECK(m >= 0 && k >= 0 && n > 0 && n % 16 == 0 && lda >= m && ldb >= n,
+           "gemm_tn_acc: need N % 16 == 0, lda >= M, ldb >= N; got M ", m, ", N ", n, ", K ", k);
+  JP_CHECK(isa_supported(isa), "gemm_tn_acc: ", isa_name(isa), " not supported here");
+  switch (isa) {
+#ifdef JP_HAVE_ISA_VARIANTS
+    case KernelIsa::kAvx512: return gemm_tn_avx512(a, lda, b, ldb, c, m, n, k);
+    case KernelIsa::kAvx2: return gemm_tn_avx2(a, lda, b, ldb, c, m, n, k);
+#endif
+    default: return gemm_tn_generic(a, lda, b, ldb, c, m, n, k);
   }
 }
 

@@ -40,6 +40,12 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
 // contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
 void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias = nullptr);
 
+// C [M, N] += A^T B for A [K, M] and B [K, N], row-major with rows lda and ldb floats apart,
+// read in place (no packing); C contiguous (ldc = N), N % 16 == 0. The weight gradients of the SFT
+// training path: sums over pair rows p of d_y[p]^T x[p]. Single-threaded.
+void gemm_tn_acc(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t m,
+                 int64_t n, int64_t k, KernelIsa isa = active_isa());
+
 // Pair memory and edge update of one tile (simpl-spec §2.5 steps 1 and 2, factorised), fused
 // per block of pair rows so that each block's GEMM output is normalised while it is in L1. Pair
 // row t = r * senders + i (receiver r of the tile, sender i):

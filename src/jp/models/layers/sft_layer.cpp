@@ -9,6 +9,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/sft_kernels.h"
+#include "jp/models/layers/sft_train.h"
 
 namespace jp::models {
 
@@ -71,6 +72,7 @@ SftLayerOutput SftLayerImpl::forward(const torch::Tensor& node, const torch::Ten
              "SftLayer: the reference path computes all receivers");
     return forward_reference(node, edge);
   }
+  if (path == FusionPath::kFused) return forward_fused_train(node, edge, rows);
   return forward_factorized(node, edge, rows);
 }
 
@@ -186,6 +188,56 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
   }
   auto agg = at::bmm(attn, memory);                               // [R, H, D]
   out.node = finish(node_rows, attention_output(agg, weight_sum));
+  return out;
+}
+
+SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
+                                                  const torch::Tensor& edge, SftRows rows) {
+  const int64_t n = node.size(0);
+  const int64_t dm = options_.d_model();
+  const int64_t de = options_.d_edge();
+  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
+  SftPairWeights pw;
+  pw.w_mem = w.narrow(1, 0, de);
+  pw.mem_gamma = memory_norm_->weight;
+  pw.mem_beta = memory_norm_->bias;
+  if (options_.update_edge()) {
+    pw.w_edge = edge_linear_->weight;
+    pw.edge_bias = edge_linear_->bias;
+    pw.g_gamma = edge_norm_->weight;
+    pw.g_beta = edge_norm_->bias;
+    pw.e_gamma = norm_edge_->weight;
+    pw.e_beta = norm_edge_->bias;
+  }
+  pw.eps = kNormEps;
+  if (node.dim() != 2 || node.size(1) != dm || edge.dim() != 3 ||
+      !sft_pair_train_applies(edge, pw, options_.n_head()) || !node.device().is_cpu() ||
+      node.scalar_type() != torch::kFloat) {
+    return forward_factorized(node, edge, rows);
+  }
+  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
+  const int64_t edge_rows =
+      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
+  JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
+           "SftLayer: bad receiver rows ", recv_rows, "/", edge_rows, " for N = ", n);
+  JP_CHECK(edge.size(0) >= recv_rows && edge.size(1) == n && edge.size(2) == de,
+           "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
+  auto node_rows = leading(node, 0, recv_rows);
+  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [R, D]
+  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [N, D]
+  auto qk = folded_query(node_rows);                                             // [R, H, D]
+  torch::Tensor mask;
+  const double p = multihead_attn_->options().dropout();
+  if (is_training() && p > 0.0) {
+    // The reference's per-weight dropout of the attention, as a scaled keep mask.
+    mask = torch::empty({recv_rows, options_.n_head(), n}, node.options())
+               .bernoulli_(1.0 - p)
+               .div_(1.0 - p);
+  }
+  auto pair = sft_pair_train(leading(edge, 0, recv_rows), recv, send, qk, mask, pw, edge_rows);
+  SftLayerOutput out;
+  out.edge = options_.update_edge() ? pair.edge : edge;
+  out.node = finish(node_rows, attention_output(pair.agg, pair.weight_sum));
   return out;
 }
 

@@ -56,8 +56,8 @@ class SftLayerImpl : public torch::nn::Module {
  public:
   explicit SftLayerImpl(const SftLayerOptions& options);
 
-  // node: [N, D]; edge: [N, N, D_e] receiver-major. kFused falls back to kFactorized (it never
-  // modifies `edge` here; FusionNet calls forward_fused_inplace directly).
+  // node: [N, D]; edge: [N, N, D_e] receiver-major. kFused runs forward_fused_train (it never
+  // modifies `edge` here; FusionNet calls forward_fused_inplace directly for inference).
   SftLayerOutput forward(const torch::Tensor& node, const torch::Tensor& edge,
                          FusionPath path = FusionPath::kFactorized, SftRows rows = {});
 
@@ -66,6 +66,12 @@ class SftLayerImpl : public torch::nn::Module {
   // Split memory projection + folded K/V attention (architecture.md §4); autograd-safe.
   SftLayerOutput forward_factorized(const torch::Tensor& node, const torch::Tensor& edge,
                                     SftRows rows = {});
+  // The same maths with the N x N pair chain as one autograd function (layers/sft_train.h):
+  // fused tiles forward, a fused backward that keeps two [N, N, D] tensors instead of ATen's
+  // eight. The training path of FusionPath::kFused; kFactorized where it does not apply (CUDA,
+  // autocast, D % 16 != 0).
+  SftLayerOutput forward_fused_train(const torch::Tensor& node, const torch::Tensor& edge,
+                                     SftRows rows = {});
   // C copies of a scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge
   // [C or 1, N, N, D_e] receiver-major (1: shared by the copies). The factorised maths with a
   // leading copy dimension; autograd-safe. Returns node [C, R, D], edge [C, R_e, N, D_e].

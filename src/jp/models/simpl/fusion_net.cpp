@@ -77,7 +77,7 @@ torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,
 
   auto edge = embed_rpe(rpe);
   auto x = tokens;
-  const FusionPath path = path_ == FusionPath::kReference ? path_ : FusionPath::kFactorized;
+  const FusionPath path = path_;
   for (int64_t idx = 0; idx < layers; ++idx) {
     auto out = fuse_scene->layer(idx)->forward(x, edge, path, rows_for(idx));
     x = out.node;
