@@ -8,6 +8,10 @@
 // BM_PaperModelFit/<model>: the same over the grid N_a in {8, 16, 32, 64} x N_l in {32, 64, 128,
 //   256} (median of 3 per point) and the paper's fit T = g0 + ga N_a + gl N_l: counters g0_ms,
 //   ga_ms, gl_ms, r2, mean_ms.
+// BM_PaperModelTrain/<model>/<path>/<N_a>/<N_l>: one training step of the model (train mode,
+//   dropout on, its training loss: SIMPL's for (1), the scene-level loss for (2)-(4), the ELBO on
+//   the posterior's one decoded copy for the CVAE; backward; Adam) with the SFT layers on path 1
+//   (factorized ATen maths) or 2 (fused, the trainer's default); random targets.
 // --device cuda[:N] (bench_device.h): models and inputs there, the device synchronised before
 // each clock reading.
 #include <benchmark/benchmark.h>
@@ -20,6 +24,7 @@
 
 #include "jp/eval/timing_fit.h"
 #include "jp/joint/recombination.h"
+#include "jp/losses/training_loss.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "bench_device.h"
@@ -127,6 +132,61 @@ void BM_PaperModelFit(benchmark::State& state) {
   state.counters["mean_ms"] = fit.mean_ms;
 }
 
+jp::data::SceneTargets random_targets(int64_t na) {
+  torch::manual_seed(na);
+  jp::data::SceneTargets t;
+  t.pos_fut = torch::cumsum(torch::randn({na, 60, 2}) * 0.3 + 1.0, 1);
+  t.ang_fut = torch::nn::functional::normalize(
+      torch::randn({na, 60, 2}), torch::nn::functional::NormalizeFuncOptions().dim(-1));
+  t.vel_fut = torch::randn({na, 60, 2});
+  t.has_fut = torch::ones({na, 60}, torch::kBool);
+  t.train_mask = torch::ones({na}, torch::kBool);
+  t.yaw_loss_mask = torch::ones({na}, torch::kBool);
+  t.num_actors = {na};
+  return t.to(jp::bench::device());
+}
+
+void BM_PaperModelTrain(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const int index = static_cast<int>(state.range(0));
+  const auto path = state.range(1) == 1 ? jp::models::FusionPath::kFactorized
+                                        : jp::models::FusionPath::kFused;
+  jp::models::ModelSpec spec;
+  spec.simpl = jp::models::SimplOptions().fusion_path(path);
+  if (index == 2) spec.decoder = jp::models::DecoderKind::kMultiMlp;
+  if (index == 3) spec.decoder = jp::models::DecoderKind::kAnchorTransformer;
+  if (index == 4) spec.kind = jp::models::ModelKind::kCvae;
+  torch::manual_seed(0);
+  auto m = jp::models::make_model(spec);
+  m->train();
+  m->to(jp::bench::device());
+  torch::optim::Adam adam(m->parameters(), torch::optim::AdamOptions(1e-3));
+  jp::losses::LossSettings loss;
+  loss.kind = index == 0   ? jp::losses::LossKind::kSimpl
+              : index == 4 ? jp::losses::LossKind::kElbo
+                           : jp::losses::LossKind::kScene;
+  const auto batch = random_scene(state.range(2), state.range(3));
+  const auto targets = random_targets(state.range(2));
+  jp::models::ForwardOptions forward;
+  forward.targets = &targets;
+  for (auto _ : state) {
+    const auto out = m->forward(batch, forward);
+    const auto terms = jp::losses::training_loss(out, targets, loss);
+    adam.zero_grad();
+    terms.loss.backward();
+    adam.step();
+    benchmark::DoNotOptimize(terms.loss.item<float>());
+    jp::bench::sync();
+  }
+  state.SetLabel(std::string(kModels[index]) + " " + jp::models::to_string(path));
+}
+
+void train_grid(benchmark::internal::Benchmark* b) {
+  for (int64_t m = 0; m < 5; ++m) {
+    for (const int64_t path : {1, 2}) b->Args({m, path, 16, 64});
+  }
+}
+
 void grid(benchmark::internal::Benchmark* b) {
   for (int64_t m = 0; m < 5; ++m) {
     for (const auto& [na, nl] : std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}}) {
@@ -138,6 +198,7 @@ void grid(benchmark::internal::Benchmark* b) {
 }  // namespace
 
 BENCHMARK(BM_PaperModel)->Apply(grid)->Unit(benchmark::kMillisecond)->MinTime(0.5);
+BENCHMARK(BM_PaperModelTrain)->Apply(train_grid)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PaperModelFit)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 int main(int argc, char** argv) { return jp::bench::run_benchmarks(argc, argv); }

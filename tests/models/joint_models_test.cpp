@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "jp/models/cvae/cvae_model.h"
 #include "jp/models/decoders/anchor_transformer_decoder.h"
@@ -302,6 +305,41 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
   EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
   // Different samples really are decoded differently on both paths.
   EXPECT_GT(jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)), 1e-4);
+}
+
+// Training on the CPU: the posterior's copy (and the prior) through the fused training path gives
+// the factorised ATen path's loss terms and gradients, for every parameter of the CVAE.
+TEST(Cvae, FusedTrainingPathEqualsTheFactorisedGradients) {
+  ModelSpec spec;
+  spec.kind = ModelKind::kCvae;
+  // 8 heads: the fused training path's kernels (other head counts run the ATen maths).
+  spec.simpl = small_options().n_scene_head(8).dropout(0.0);  // deterministic in train mode
+  spec.latent_dim = 8;
+  spec.cvae_sft_layers = 2;
+  const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
+  const auto targets = make_targets(batch);
+  std::vector<std::map<std::string, torch::Tensor>> grads;
+  for (const auto path : {FusionPath::kFactorized, FusionPath::kFused}) {
+    torch::manual_seed(3);
+    auto model = make_model(spec);
+    model->train();
+    model->set_fusion_path(path);
+    ForwardOptions opts;
+    opts.targets = &targets;
+    torch::manual_seed(4);  // the reparameterisation's sample
+    const auto out = model->forward(batch, opts);
+    (out.trajectories.square().mean() + out.kl.mean()).backward();
+    std::map<std::string, torch::Tensor> g;
+    for (const auto& p : model->named_parameters()) {
+      if (p.value().grad().defined()) g[p.key()] = p.value().grad().clone();
+    }
+    grads.push_back(std::move(g));
+  }
+  ASSERT_EQ(grads[0].size(), grads[1].size());
+  for (const auto& [name, g] : grads[0]) {
+    const double scale = std::max(1e-6, g.norm().item<double>());
+    EXPECT_LT((grads[1].at(name) - g).norm().item<double>() / scale, 1e-5) << name;
+  }
 }
 
 TEST(ModelFactory, NamesRoundTripAndUnknownNamesFail) {

@@ -156,6 +156,22 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
         copies_out.push_back(xc);  // [N_a, D]
       }
       out.push_back(torch::stack(copies_out));  // [C, N_a, D]
+    } else if (fusion_path_ == FusionPath::kFused &&
+               stack->layer(0)->fused_train_applicable(x.select(0, 0), shared_edge)) {
+      // Training on the CPU: each copy through the fused training path (one copy during
+      // training, the posterior's), all reading the shared edge; autograd adds their gradients.
+      std::vector<torch::Tensor> copies_out;
+      for (int64_t c = 0; c < copies; ++c) {
+        auto xc = x.select(0, c);
+        auto edge = shared_edge;
+        for (int64_t idx = 0; idx < layers; ++idx) {
+          auto layer_out = stack->layer(idx)->forward_fused_train(xc, edge, rows_for(idx));
+          xc = layer_out.node;
+          edge = layer_out.edge;
+        }
+        copies_out.push_back(xc);  // [N_a, D]
+      }
+      out.push_back(torch::stack(copies_out));  // [C, N_a, D]
     } else {
       auto edge = enc.edge[b];
       for (int64_t idx = 0; idx < layers; ++idx) {

@@ -191,14 +191,16 @@ SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
   return out;
 }
 
-SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
-                                                  const torch::Tensor& edge, SftRows rows) {
-  const int64_t n = node.size(0);
-  const int64_t dm = options_.d_model();
-  const int64_t de = options_.d_edge();
-  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
+bool SftLayerImpl::fused_train_applicable(const torch::Tensor& node,
+                                          const torch::Tensor& edge) const {
+  return node.dim() == 2 && node.size(1) == options_.d_model() && node.device().is_cpu() &&
+         node.scalar_type() == torch::kFloat && edge.dim() == 3 &&
+         sft_pair_train_applies(edge, pair_weights(), options_.n_head());
+}
+
+SftPairWeights SftLayerImpl::pair_weights() const {
   SftPairWeights pw;
-  pw.w_mem = w.narrow(1, 0, de);
+  pw.w_mem = memory_linear_->weight.narrow(1, 0, options_.d_edge());
   pw.mem_gamma = memory_norm_->weight;
   pw.mem_beta = memory_norm_->bias;
   if (options_.update_edge()) {
@@ -210,11 +212,16 @@ SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
     pw.e_beta = norm_edge_->bias;
   }
   pw.eps = kNormEps;
-  if (node.dim() != 2 || node.size(1) != dm || edge.dim() != 3 ||
-      !sft_pair_train_applies(edge, pw, options_.n_head()) || !node.device().is_cpu() ||
-      node.scalar_type() != torch::kFloat) {
-    return forward_factorized(node, edge, rows);
-  }
+  return pw;
+}
+
+SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
+                                                  const torch::Tensor& edge, SftRows rows) {
+  const int64_t n = node.size(0);
+  const int64_t dm = options_.d_model();
+  const int64_t de = options_.d_edge();
+  if (!fused_train_applicable(node, edge)) return forward_factorized(node, edge, rows);
+  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
   const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
   const int64_t edge_rows =
       options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
@@ -234,7 +241,8 @@ SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
                .bernoulli_(1.0 - p)
                .div_(1.0 - p);
   }
-  auto pair = sft_pair_train(leading(edge, 0, recv_rows), recv, send, qk, mask, pw, edge_rows);
+  auto pair = sft_pair_train(leading(edge, 0, recv_rows), recv, send, qk, mask, pair_weights(),
+                             edge_rows);
   SftLayerOutput out;
   out.edge = options_.update_edge() ? pair.edge : edge;
   out.node = finish(node_rows, attention_output(pair.agg, pair.weight_sum));

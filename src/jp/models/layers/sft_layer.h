@@ -16,6 +16,7 @@
 
 #include "jp/models/layers/multihead_attention.h"
 #include "jp/models/layers/packed_linear.h"
+#include "jp/models/layers/sft_train.h"
 #include "jp/models/simpl_options.h"
 
 namespace jp::models {
@@ -72,6 +73,8 @@ class SftLayerImpl : public torch::nn::Module {
   // autocast, D % 16 != 0).
   SftLayerOutput forward_fused_train(const torch::Tensor& node, const torch::Tensor& edge,
                                      SftRows rows = {});
+  // True when forward_fused_train takes these inputs (it runs forward_factorized otherwise).
+  bool fused_train_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
   // C copies of a scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge
   // [C or 1, N, N, D_e] receiver-major (1: shared by the copies). The factorised maths with a
   // leading copy dimension; autograd-safe. Returns node [C, R, D], edge [C, R_e, N, D_e].
@@ -100,6 +103,8 @@ class SftLayerImpl : public torch::nn::Module {
   // Head-folded query: qk[j, h, :] = W_k,h^T q_jh / sqrt(hd) (the q . b_k term is constant over
   // senders and cancels in the softmax). [R, H, D].
   torch::Tensor folded_query(const torch::Tensor& node_rows);
+  // The weights of the pair chain, as sft_pair_train() takes them.
+  SftPairWeights pair_weights() const;
   // o_jh = W_v,h agg_jh + b_v,h * weight_sum_jh, then out_proj; agg [R, H, D] -> [R, D].
   torch::Tensor attention_output(const torch::Tensor& agg, const torch::Tensor& weight_sum);
 
