@@ -27,6 +27,7 @@
 #include "jp/losses/training_loss.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
+#include "jp/train/adam_step.h"
 #include "bench_device.h"
 
 namespace {
@@ -174,7 +175,7 @@ void BM_PaperModelTrain(benchmark::State& state) {
     const auto terms = jp::losses::training_loss(out, targets, loss);
     adam.zero_grad();
     terms.loss.backward();
-    adam.step();
+    jp::train::adam_step(adam);
     benchmark::DoNotOptimize(terms.loss.item<float>());
     jp::bench::sync();
   }

@@ -30,6 +30,7 @@
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
+#include "jp/train/adam_step.h"
 #include "bench_device.h"
 #include "shared_scenes.h"
 
@@ -61,6 +62,16 @@ jp::data::SceneTargets random_targets(int64_t na) {
   return t.to(jp::bench::device());
 }
 
+// The optimizer step: the reference's own (torch's Adam::step(), as the reference runs it in
+// Python) on the reference path, the trainer's one-pass train::adam_step otherwise.
+void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
+  if (path == jp::models::FusionPath::kReference) {
+    adam.step();
+  } else {
+    jp::train::adam_step(adam);
+  }
+}
+
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
 // and reports the time split forward (with the loss) / backward / Adam, ms per step.
 void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na,
@@ -85,7 +96,7 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
     terms.loss.backward();
     jp::bench::sync();
     const auto t2 = Clock::now();
-    adam.step();
+    step(adam, path);
     benchmark::DoNotOptimize(terms.loss.item<float>());
     jp::bench::sync();
     const auto t3 = Clock::now();
@@ -155,7 +166,7 @@ void BM_TrainFromCache(benchmark::State& state) {
       const auto terms = jp::losses::simpl_loss(out, targets);
       adam.zero_grad();
       terms.loss.backward();
-      adam.step();
+      jp::train::adam_step(adam);
       scenes += batch->inputs.batch_size();
     }
     jp::bench::sync();
@@ -240,7 +251,7 @@ void BM_TrainStepReal(benchmark::State& state) {
     const auto terms = jp::losses::simpl_loss(out, targets);
     adam.zero_grad();
     terms.loss.backward();
-    adam.step();
+    step(adam, path);
     benchmark::DoNotOptimize(terms.loss.item<float>());
     jp::bench::sync();
   }
@@ -258,6 +269,25 @@ void BM_TrainStepReal(benchmark::State& state) {
   state.SetLabel(jp::models::to_string(path));
 }
 BENCHMARK(BM_TrainStepReal)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// BM_AdamStep/<impl>: the optimizer step alone over the full SIMPL's 2.65 M parameters with random
+// gradients: impl 0 torch::optim::Adam::step(), 1 train::adam_step (one pass per parameter).
+void BM_AdamStep(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model;
+  for (auto& p : model->parameters()) p.mutable_grad() = torch::randn_like(p);
+  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      adam.step();
+    } else {
+      jp::train::adam_step(adam);
+    }
+  }
+  state.SetLabel(state.range(0) == 0 ? "torch Adam::step" : "train::adam_step");
+}
+BENCHMARK(BM_AdamStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardFused(benchmark::State& state) {
   jp::models::set_num_threads(1);

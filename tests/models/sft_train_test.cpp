@@ -167,6 +167,38 @@ TEST(SftTrainTest, PairFunctionDoesNotDependOnTheThreadCount) {
   }
 }
 
+TEST(SftTrainTest, RpeEmbeddingEqualsTheModulesATenMathsInOutputAndGradients) {
+  for (const int64_t n : {1, 23, 80}) {
+    torch::manual_seed(n);
+    auto proj = torch::nn::Sequential(torch::nn::Linear(5, 32),
+                                      torch::nn::LayerNorm(torch::nn::LayerNormOptions({32})),
+                                      torch::nn::ReLU());
+    {
+      torch::NoGradGuard no_grad;
+      for (auto& p : proj->parameters()) p.add_(torch::randn_like(p) * 0.2);
+    }
+    const auto rpe = torch::rand({5, n, n}) * 2 - 1;
+    auto* lin = proj[0]->as<torch::nn::Linear>();
+    auto* ln = proj[1]->as<torch::nn::LayerNorm>();
+    std::vector<torch::Tensor> outs, grads;
+    for (const bool fused : {false, true}) {
+      proj->zero_grad();
+      auto e = fused ? rpe_embedding_train(
+                           rpe, {lin->weight, lin->bias, ln->weight, ln->bias, 1e-5})
+                     : proj->forward(rpe.permute({2, 1, 0}));
+      torch::manual_seed(7);
+      (e * torch::randn_like(e)).sum().backward();
+      outs.push_back(e.detach());
+      for (const auto& p : proj->parameters()) grads.push_back(p.grad().clone());
+    }
+    EXPECT_LT(rel_error(outs[1], outs[0]), 1e-6) << "N " << n;
+    const size_t params = grads.size() / 2;
+    for (size_t k = 0; k < params; ++k) {
+      EXPECT_LT(rel_error(grads[params + k], grads[k]), 1e-5) << "N " << n << ", parameter " << k;
+    }
+  }
+}
+
 // Node output, edge output and every gradient (parameters, node, edge) of one layer call.
 struct LayerRun {
   torch::Tensor node, edge;

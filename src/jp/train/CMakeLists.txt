@@ -3,7 +3,7 @@ jp_embed_configs(${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp ${PROJECT_SOUR
 jp_add_library(train
   SOURCES checkpoint_pickle.cpp checkpoint_archive.cpp checkpoint.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp embedded_config_lookup.cpp
-          config_registry.cpp train_config.cpp warm_start.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
+          config_registry.cpp train_config.cpp warm_start.cpp lr_schedule.cpp adam_step.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
   PUBLIC_DEPS jp::models jp::losses jp::data
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json OpenSSL::Crypto
   TORCH)
@@ -17,3 +17,7 @@ option(JP_WITH_NCCL "Build the NCCL process group (needs a CUDA LibTorch)" ${_jp
 if(JP_WITH_NCCL)
   set_source_files_properties(communicator.cpp PROPERTIES COMPILE_DEFINITIONS JP_WITH_NCCL)
 endif()
+# adam_step.cpp's update loop is vectorised only without errno semantics for sqrt (its argument is
+# never negative); the flag does not match the precompiled torch header, so the file goes without.
+set_source_files_properties(adam_step.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno
+                            SKIP_PRECOMPILE_HEADERS ON)

@@ -20,6 +20,7 @@
 #include "jp/core/interrupt.h"
 #include "jp/data/batch_loader.h"
 #include "jp/losses/training_loss.h"
+#include "jp/train/adam_step.h"
 #include "jp/models/device.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/precision.h"
@@ -535,7 +536,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
     if (config_.optim.grad_clip_norm > 0) {
       torch::nn::utils::clip_grad_norm_(s.model->parameters(), config_.optim.grad_clip_norm);
     }
-    s.optimizer->step();
+    adam_step(*s.optimizer);  // Adam::step() in one pass per parameter
     for (int i = 0; i < 5; ++i) sums[i] += terms[i];
     record.train_scenes += step_end - step_begin;
     if (progress) {

@@ -112,7 +112,7 @@ CvaeModelImpl::Encoded CvaeModelImpl::encode(const data::SceneBatch& batch) {
              "CvaeModel: rpe of scene ", b, " must be [", s.rpe_channels(), ", ", n, ", ", n,
              "], got ", batch.rpe[b].sizes());
     // Receiver-major E[j, i] from rpe[:, i, j], as FusionNet::embed_rpe.
-    enc.edge.push_back(proj_rpe->forward(batch.rpe[b].permute({2, 1, 0})).unsqueeze(0));
+    enc.edge.push_back(embed_rpe_receiver_major(proj_rpe, batch.rpe[b], fusion_path_).unsqueeze(0));
   }
   return enc;
 }

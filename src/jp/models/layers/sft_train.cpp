@@ -272,7 +272,103 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
   }
 };
 
+class RpeEmbeddingFunction : public torch::autograd::Function<RpeEmbeddingFunction> {
+ public:
+  // rpe_rm: [N, N, C] receiver-major, contiguous.
+  static variable_list forward(AutogradContext* ctx, Variable rpe_rm, Variable weight,
+                               Variable bias, Variable gamma, Variable beta, double eps) {
+    const int64_t n = rpe_rm.size(0);
+    const int64_t channels = rpe_rm.size(2);
+    const int64_t de = weight.size(0);
+    const int64_t rows = n * n;
+    const auto opts = rpe_rm.options();
+    auto xhat = torch::empty({n, n, de}, opts);
+    auto rstd = torch::empty({n, n}, opts);
+    auto e = torch::empty({n, n, de}, opts);
+    const auto weight_t = weight.t().contiguous();  // [C, D_e]
+    const float epsf = static_cast<float>(eps);
+    at::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
+      kernels::sft_rpe_embed_forward(cptr(rpe_rm) + begin * channels, cptr(weight_t), cptr(bias),
+                                     cptr(gamma), cptr(beta), fptr(xhat) + begin * de,
+                                     fptr(rstd) + begin, fptr(e) + begin * de, end - begin,
+                                     channels, de, epsf);
+    });
+    ctx->save_for_backward({rpe_rm, gamma, beta});
+    ctx->saved_data["xhat"] = xhat;
+    ctx->saved_data["rstd"] = rstd;
+    return {e};
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto& rpe_rm = saved[0];
+    const auto& gamma = saved[1];
+    const auto& beta = saved[2];
+    const auto xhat = ctx->saved_data["xhat"].toTensor();
+    const auto rstd = ctx->saved_data["rstd"].toTensor();
+    const int64_t n = rpe_rm.size(0);
+    const int64_t channels = rpe_rm.size(2);
+    const int64_t de = xhat.size(2);
+    const int64_t rows = n * n;
+    const auto opts = rpe_rm.options();
+    const auto d_e = grads[0].contiguous();
+    // Per chunk of rows: the Linear output's gradient in a chunk buffer, the norm and bias sums,
+    // and W's gradient as (rpe^T d_x)^T; chunks added in order.
+    struct Sums {
+      torch::Tensor gamma, beta, bias, weight_t;
+    };
+    std::mutex mutex;
+    std::map<int64_t, Sums> sums;
+    at::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
+      Sums s{torch::zeros({de}, opts), torch::zeros({de}, opts), torch::zeros({de}, opts),
+             torch::zeros({channels, de}, opts)};
+      thread_local std::vector<float> d_x;
+      for (int64_t r0 = begin; r0 < end; r0 += kTilePairs) {
+        const int64_t count = std::min(kTilePairs, end - r0);
+        d_x.resize(static_cast<size_t>(count * de));
+        kernels::sft_rpe_embed_backward(cptr(d_e) + r0 * de, cptr(xhat) + r0 * de,
+                                        cptr(rstd) + r0, cptr(gamma), cptr(beta), d_x.data(),
+                                        fptr(s.gamma), fptr(s.beta), fptr(s.bias), count, de);
+        kernels::gemm_tn_acc(cptr(rpe_rm) + r0 * channels, channels, d_x.data(), de,
+                             fptr(s.weight_t), channels, de, count);
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      sums.emplace(begin, std::move(s));
+    });
+    Sums total;
+    for (auto& [begin, s] : sums) {
+      (void)begin;
+      if (!total.gamma.defined()) {
+        total = s;
+        continue;
+      }
+      total.gamma += s.gamma;
+      total.beta += s.beta;
+      total.bias += s.bias;
+      total.weight_t += s.weight_t;
+    }
+    return {Variable(), total.weight_t.t().contiguous(), total.bias, total.gamma, total.beta,
+            Variable()};
+  }
+};
+
 }  // namespace
+
+bool rpe_embedding_train_applies(const torch::Tensor& rpe, const RpeEmbeddingWeights& w) {
+  return is_cpu_float(rpe) && !rpe.requires_grad() && !autocast_active(rpe.device()) &&
+         rpe.dim() == 3 && is_cpu_float(w.weight) && is_cpu_float(w.bias) &&
+         is_cpu_float(w.gamma) && is_cpu_float(w.beta) && w.weight.dim() == 2 &&
+         w.weight.size(1) == rpe.size(0) && w.weight.size(0) % 16 == 0 &&
+         w.weight.size(0) <= 1024;
+}
+
+torch::Tensor rpe_embedding_train(const torch::Tensor& rpe, const RpeEmbeddingWeights& w) {
+  JP_CHECK(rpe_embedding_train_applies(rpe, w) && rpe.size(1) == rpe.size(2),
+           "rpe_embedding_train: inputs it does not take (rpe ", rpe.sizes(), ")");
+  // E[j, i] from rpe[:, i, j]: receiver-major rows of C channels.
+  const auto rpe_rm = rpe.permute({2, 1, 0}).contiguous();
+  return RpeEmbeddingFunction::apply(rpe_rm, w.weight, w.bias, w.gamma, w.beta, w.eps)[0];
+}
 
 bool sft_pair_train_applies(const torch::Tensor& edge, const SftPairWeights& w, int64_t heads) {
   if (heads != kernels::kAttentionHeads) return false;

@@ -54,4 +54,19 @@ SftPairOutput sft_pair_train(const torch::Tensor& edge, const torch::Tensor& rec
                              const torch::Tensor& mask, const SftPairWeights& w,
                              int64_t edge_rows);
 
+// The RPE embedding relu(LN(W rpe + b)) (proj_rpe_scene) of one scene for training, receiver-
+// major: rpe [C, N(i), N(j)] as the batch holds it -> [N(j), N(i), D_e], the first SFT layer's
+// edge input. One autograd function: fused rows forward (keeping the normalised rows), fused
+// LayerNorm / ReLU backward, the weight gradient as one product. No gradient for rpe (data).
+struct RpeEmbeddingWeights {
+  torch::Tensor weight;  // [D_e, C]
+  torch::Tensor bias;    // [D_e]
+  torch::Tensor gamma;   // [D_e]
+  torch::Tensor beta;
+  double eps = 1e-5;
+};
+// CPU float32, D_e % 16 == 0 and <= 1024, rpe without a gradient, no autocast.
+bool rpe_embedding_train_applies(const torch::Tensor& rpe, const RpeEmbeddingWeights& w);
+torch::Tensor rpe_embedding_train(const torch::Tensor& rpe, const RpeEmbeddingWeights& w);
+
 }  // namespace jp::models

@@ -331,6 +331,61 @@ void sft_memory_backward(const float* d_mem, const float* d_extra, int64_t extra
 }
 
 JP_KERNEL_CLONES
+void sft_rpe_embed_forward(const float* rpe, const float* weight_t, const float* bias,
+                           const float* gamma, const float* beta, float* xhat, float* rstd,
+                           float* e, int64_t rows, int64_t channels, int64_t dim, float eps) {
+  check_rows(dim, rows);
+  const int nv = static_cast<int>(dim / kLanes);
+  const float inv_dim = 1.f / static_cast<float>(dim);
+  for (int64_t t = 0; t < rows; ++t) {
+    const float* in = rpe + t * channels;
+    float* xh = xhat + t * dim;
+    for (int k = 0; k < nv; ++k) {
+      Vec x = load(bias + k * kLanes);
+      for (int64_t c = 0; c < channels; ++c) {
+        x += splat(in[c]) * load(weight_t + c * dim + k * kLanes);
+      }
+      store(xh + k * kLanes, x);
+    }
+    float mean = 0, sd = 0;
+    moments(xh, nv, inv_dim, eps, &mean, &sd);
+    rstd[t] = sd;
+    centre_scale(xh, mean, sd, xh, nv);
+    float* out = e + t * dim;
+    for (int k = 0; k < nv; ++k) {
+      store(out + k * kLanes, relu(load(xh + k * kLanes) * load(gamma + k * kLanes) +
+                                   load(beta + k * kLanes)));
+    }
+  }
+}
+
+JP_KERNEL_CLONES
+void sft_rpe_embed_backward(const float* d_e, const float* xhat, const float* rstd,
+                            const float* gamma, const float* beta, float* d_x, float* acc_gamma,
+                            float* acc_beta, float* acc_bias, int64_t rows, int64_t dim) {
+  check_rows(dim, rows);
+  const int nv = static_cast<int>(dim / kLanes);
+  const float inv_dim = 1.f / static_cast<float>(dim);
+  for (int64_t t = 0; t < rows; ++t) {
+    const float* xh = xhat + t * dim;
+    const float* de = d_e + t * dim;
+    float* dx = d_x + t * dim;
+    for (int k = 0; k < nv; ++k) {
+      const Vec x = load(xh + k * kLanes);
+      const Vec gam = load(gamma + k * kLanes);
+      const Vec dy = x * gam + load(beta + k * kLanes) > 0.f ? load(de + k * kLanes) : Vec{};
+      store(acc_gamma + k * kLanes, load(acc_gamma + k * kLanes) + dy * x);
+      store(acc_beta + k * kLanes, load(acc_beta + k * kLanes) + dy);
+      store(dx + k * kLanes, dy * gam);
+    }
+    norm_backward(dx, xh, rstd[t], inv_dim, dx, nv);
+    for (int k = 0; k < nv; ++k) {
+      store(acc_bias + k * kLanes, load(acc_bias + k * kLanes) + load(dx + k * kLanes));
+    }
+  }
+}
+
+JP_KERNEL_CLONES
 void sft_attention_forward(const float* mem, const float* qk, const float* mask, float* agg,
                            float* weight_sum, int64_t rows, int64_t senders, int64_t dim) {
   static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are one vector");

@@ -48,6 +48,19 @@ void sft_memory_backward(const float* d_mem, const float* d_extra, int64_t extra
                          float* d_recv, float* d_send, int64_t rows, int64_t senders,
                          int64_t dim);
 
+// The RPE embedding (proj_rpe_scene = Linear -> LN -> ReLU) of `rows` pair rows:
+//   x = rpe[t] W^T + bias (weight_t = W^T [channels, dim]); xhat[t], rstd[t] its LN;
+//   e[t] = relu(gamma * xhat[t] + beta).
+void sft_rpe_embed_forward(const float* rpe, const float* weight_t, const float* bias,
+                           const float* gamma, const float* beta, float* xhat, float* rstd,
+                           float* e, int64_t rows, int64_t channels, int64_t dim, float eps);
+
+// Its backward from d_e: d_x [rows, dim] (the Linear output's gradient, may be d_e), and the sums
+// acc_gamma, acc_beta, acc_bias [dim] (acc_bias: of the d_x rows) added to.
+void sft_rpe_embed_backward(const float* d_e, const float* xhat, const float* rstd,
+                            const float* gamma, const float* beta, float* d_x, float* acc_gamma,
+                            float* acc_beta, float* acc_bias, int64_t rows, int64_t dim);
+
 // The folded attention of `rows` receivers with eight heads (kAttentionHeads), receiver r's memory
 // rows mem[r * senders .. (r + 1) * senders) [dim each], its head-folded query qk[r] [8, dim]:
 //   p[r, i, h] = softmax_i(qk[r, h] . mem[r, i]),  a = p * mask (mask [rows, senders, 8],

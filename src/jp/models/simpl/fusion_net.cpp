@@ -31,10 +31,23 @@ FusionNetImpl::FusionNetImpl(const SimplOptions& options)
   fuse_scene = register_module("fuse_scene", SymmetricFusionTransformer(options));
 }
 
-torch::Tensor FusionNetImpl::embed_rpe(const torch::Tensor& rpe) {
+torch::Tensor embed_rpe_receiver_major(torch::nn::Sequential& proj, const torch::Tensor& rpe,
+                                       FusionPath path) {
+  if (path == FusionPath::kFused && torch::GradMode::is_enabled()) {
+    const auto* lin = proj[0]->as<torch::nn::Linear>();
+    const auto* ln = proj[1]->as<torch::nn::LayerNorm>();
+    if (lin != nullptr && ln != nullptr) {
+      RpeEmbeddingWeights w{lin->weight, lin->bias, ln->weight, ln->bias, ln->options.eps()};
+      if (rpe_embedding_train_applies(rpe, w)) return rpe_embedding_train(rpe, w);
+    }
+  }
   // The reference embeds rpe.permute(1, 2, 0) (E[i, j] from rpe[:, i, j]); receiver-major is the
   // transpose, i.e. rpe.permute(2, 1, 0).
-  return proj_rpe_scene->forward(rpe.permute({2, 1, 0}));
+  return proj->forward(rpe.permute({2, 1, 0}));
+}
+
+torch::Tensor FusionNetImpl::embed_rpe(const torch::Tensor& rpe) {
+  return embed_rpe_receiver_major(proj_rpe_scene, rpe, path_);
 }
 
 torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,

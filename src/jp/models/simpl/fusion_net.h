@@ -34,6 +34,12 @@ struct FusionOutput {
   torch::Tensor lanes;   // [sum N_l, D] f32, fused lane tokens; undefined unless requested
 };
 
+// The receiver-major edge embedding E[j, i] = proj(rpe[:, i, j]) of one scene, [N, N, d_rpe], for
+// proj = Linear -> LayerNorm -> ReLU (make_mlp). On kFused under autograd it is one fused autograd
+// function (layers/sft_train.h), else the module's ATen forward.
+torch::Tensor embed_rpe_receiver_major(torch::nn::Sequential& proj, const torch::Tensor& rpe,
+                                       FusionPath path);
+
 class FusionNetImpl : public torch::nn::Module {
  public:
   explicit FusionNetImpl(const SimplOptions& options);

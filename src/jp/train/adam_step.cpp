@@ -1,0 +1,114 @@
+#include "jp/train/adam_step.h"
+
+#include <ATen/Parallel.h>
+#include <torch/autograd.h>
+#include <torch/csrc/autograd/variable.h>
+
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <type_traits>
+
+namespace jp::train {
+
+namespace {
+
+// The key of a parameter in Optimizer::state(): the TensorImpl address as a string in LibTorch
+// 1.x, the address itself later.
+template <typename Map>
+typename Map::key_type state_key(const torch::Tensor& param) {
+  using Key = typename Map::key_type;
+  if constexpr (std::is_same_v<Key, std::string>) {
+    std::ostringstream out;
+    out << param.unsafeGetTensorImpl();
+    return out.str();
+  } else {
+    return static_cast<Key>(param.unsafeGetTensorImpl());
+  }
+}
+
+// The update of elements [0, n), vectorised by the compiler in each clone (the file is compiled
+// with -fno-math-errno: v >= 0, so the square root never sets errno).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void update(float* __restrict p, const float* __restrict g, float* __restrict m,
+            float* __restrict v, int64_t n, float b1, float one_b1, float b2, float one_b2,
+            float wd, float sqrt_c2, float eps, float neg_step) {
+  for (int64_t i = 0; i < n; ++i) {
+    const float gi = g[i] + wd * p[i];
+    const float mi = m[i] * b1 + one_b1 * gi;
+    const float vi = v[i] * b2 + one_b2 * (gi * gi);
+    m[i] = mi;
+    v[i] = vi;
+    p[i] += neg_step * (mi / (std::sqrt(vi) / sqrt_c2 + eps));
+  }
+}
+
+bool dense_cpu_float(const torch::Tensor& t) {
+  return t.defined() && t.device().is_cpu() && t.scalar_type() == torch::kFloat &&
+         t.layout() == torch::kStrided && t.is_contiguous();
+}
+
+}  // namespace
+
+void adam_step(torch::optim::Adam& optimizer) {
+  for (const auto& group : optimizer.param_groups()) {
+    const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
+    if (o.amsgrad()) return (void)optimizer.step();
+    for (const auto& p : group.params()) {
+      if (p.grad().defined() && (!dense_cpu_float(p) || !dense_cpu_float(p.grad()))) {
+        return (void)optimizer.step();
+      }
+    }
+  }
+  torch::NoGradGuard no_grad;
+  using Map = std::remove_reference_t<decltype(optimizer.state())>;
+  auto& states = optimizer.state();
+  for (auto& group : optimizer.param_groups()) {
+    const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
+    for (auto& p : group.params()) {
+      if (!p.grad().defined()) continue;
+      auto key = state_key<Map>(p);
+      auto it = states.find(key);
+      if (it == states.end()) {
+        auto fresh = std::make_unique<torch::optim::AdamParamState>();
+        fresh->step(0);
+        fresh->exp_avg(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        fresh->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        it = states.insert_or_assign(key, std::move(fresh)).first;
+      }
+      auto& state = static_cast<torch::optim::AdamParamState&>(*it->second);
+      state.step(state.step() + 1);
+      const double beta1 = std::get<0>(o.betas());
+      const double beta2 = std::get<1>(o.betas());
+      const double correction1 = 1 - std::pow(beta1, static_cast<double>(state.step()));
+      const double correction2 = 1 - std::pow(beta2, static_cast<double>(state.step()));
+      // Adam::step() in single precision, operation by operation:
+      //   grad += wd * p; m = m * b1 + (1 - b1) grad; v = v * b2 + (1 - b2) grad^2;
+      //   p += -(lr / c1) * m / (sqrt(v) / sqrt(c2) + eps).
+      const float b1 = static_cast<float>(beta1), b2 = static_cast<float>(beta2);
+      const float one_b1 = static_cast<float>(1 - beta1), one_b2 = static_cast<float>(1 - beta2);
+      const float wd = static_cast<float>(o.weight_decay());
+      const float sqrt_c2 = static_cast<float>(std::sqrt(correction2));
+      const float eps = static_cast<float>(o.eps());
+      const float neg_step = static_cast<float>(-(o.lr() / correction1));
+      float* pp = p.data_ptr<float>();
+      const float* gp = p.grad().data_ptr<float>();
+      float* mp = state.exp_avg().data_ptr<float>();
+      float* vp = state.exp_avg_sq().data_ptr<float>();
+      at::parallel_for(0, p.numel(), 1 << 16, [&](int64_t begin, int64_t end) {
+        update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2,
+               one_b2, wd, sqrt_c2, eps, neg_step);
+      });
+      // In-place changes through data pointers: bump the version counters, which caches of
+      // packed weights (layers/packed_linear.h) check.
+      torch::autograd::impl::bump_version(p);
+      torch::autograd::impl::bump_version(state.exp_avg());
+      torch::autograd::impl::bump_version(state.exp_avg_sq());
+    }
+  }
+}
+
+}  // namespace jp::train
