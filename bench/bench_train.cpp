@@ -2,13 +2,16 @@
 // OpenBLAS via jp::models::set_num_threads(1)).
 //
 // BM_TrainStep/<N_a>/<N_l>: one optimisation step of the full-size SIMPL (D = 128, four SFT
-//   layers) on one scene with random inputs and targets: forward (train mode, factorised SFT
-//   path with autograd), SIMPL loss, backward, Adam step.
+//   layers) on one scene with random inputs and targets: forward (train mode, the default fused
+//   SFT path: its training function under autograd), SIMPL loss, backward, train::adam_step.
 // BM_TrainFromCache/workers:W/width:D: training steps fed by data::BatchLoader from a scene cache
 //   of the shared real scenes (16 batches of 16 drawn from them, flip augmentation on): at the
 //   study's CPU width (D = 32, one SFT layer) the loader's cost inside training, workers:0 (collate
 //   in the loop) against workers:1 (collated ahead on a worker thread, run.workers' default); at
 //   width 128 the paper's SIMPL (the GPU check's training steps/s at batch 16).
+// BM_TrainStep and BM_TrainStepPath report peak_mb, the step's peak resident memory above what was
+//   resident before its first iteration (VmHWM after the run minus VmRSS before it, freed heap
+//   returned first).
 // BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
 //   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
 //   marginal modes into 6 worlds; ratio = forward / recombination.
@@ -16,13 +19,15 @@
 //   into pinned memory and copies each batch over), the device synchronised at every clock
 //   reading.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <fstream>
-#include <string>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "jp/data/batch_loader.h"
@@ -62,6 +67,23 @@ jp::data::SceneTargets random_targets(int64_t na) {
   return t.to(jp::bench::device());
 }
 
+// Resident memory in MB from /proc/self/status ("VmRSS" now, "VmHWM" the peak since the last
+// reset_peak_rss()); -1 where it cannot be read.
+double status_mb(const char* field) {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(field, 0) == 0) return std::stod(line.substr(std::strlen(field) + 1)) / 1024.0;
+  }
+  return -1;
+}
+
+// Returns freed heap memory to the system and restarts the peak count at the resident size.
+double reset_peak_rss() {
+  malloc_trim(0);
+  std::ofstream("/proc/self/clear_refs") << "5";
+  return status_mb("VmRSS:");
+}
+
 // The optimizer step: the reference's own (torch's Adam::step(), as the reference runs it in
 // Python) on the reference path, the trainer's one-pass train::adam_step otherwise.
 void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
@@ -86,6 +108,7 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
   const auto targets = random_targets(na);
   using Clock = std::chrono::steady_clock;
   double forward_s = 0, backward_s = 0, adam_s = 0;
+  const double rss_before = reset_peak_rss();
   for (auto _ : state) {
     const auto t0 = Clock::now();
     const auto out = model->forward(batch);
@@ -108,6 +131,9 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
   state.counters["forward_ms"] = 1e3 * forward_s / n;
   state.counters["backward_ms"] = 1e3 * backward_s / n;
   state.counters["adam_ms"] = 1e3 * adam_s / n;
+  // The step's peak memory above what was resident before it (model, inputs; Adam's state is
+  // allocated in the first step and counted).
+  state.counters["peak_mb"] = status_mb("VmHWM:") - rss_before;
   state.counters["scenes_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }

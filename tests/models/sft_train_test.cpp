@@ -1,17 +1,17 @@
 // The SFT training path (layers/sft_train.h): the pair function's outputs and gradients against
 // the same maths in ATen with autograd, and SftLayer::forward_fused_train against
 // forward_factorized (outputs and every gradient) and against the reference's dropout semantics.
-#include <gtest/gtest.h>
-#include <torch/torch.h>
+#include "jp/models/layers/sft_train.h"
 
 #include <ATen/Parallel.h>
+#include <gtest/gtest.h>
+#include <torch/torch.h>
 
 #include <map>
 #include <string>
 #include <vector>
 
 #include "jp/models/layers/sft_layer.h"
-#include "jp/models/layers/sft_train.h"
 
 namespace jp::models {
 namespace {
@@ -45,8 +45,7 @@ SftPairOutput aten_pair(const torch::Tensor& edge, const torch::Tensor& recv,
   SftPairOutput out;
   if (edge_rows > 0) {
     auto m = mem.narrow(0, 0, edge_rows);
-    auto g = at::layer_norm(at::linear(m, w.w_edge, w.edge_bias), {de}, w.g_gamma, w.g_beta,
-                            w.eps)
+    auto g = at::layer_norm(at::linear(m, w.w_edge, w.edge_bias), {de}, w.g_gamma, w.g_beta, w.eps)
                  .relu();
     out.edge = at::layer_norm(edge.narrow(0, 0, edge_rows) + g, {de}, w.e_gamma, w.e_beta, w.eps);
   }
@@ -126,11 +125,11 @@ PairRun run_pair(const PairCase& c, Impl impl) {
 
 TEST(SftTrainTest, PairFunctionEqualsItsATenMathsInOutputsAndGradients) {
   const std::vector<PairCase> cases = {
-      {37, 37, 32, 32, 8, 37, true},     // all rows, dropout mask, N not a tile multiple
-      {37, 37, 32, 32, 8, 37, false},    // no mask
-      {11, 37, 32, 16, 8, 5, true},      // trimmed receivers, fewer edge rows, D != D_e
-      {11, 37, 32, 32, 8, 0, false},     // a last layer: no edge update
-      {80, 80, 128, 128, 8, 80, true},   // SIMPL's width at 16 / 64 tokens
+      {37, 37, 32, 32, 8, 37, true},    // all rows, dropout mask, N not a tile multiple
+      {37, 37, 32, 32, 8, 37, false},   // no mask
+      {11, 37, 32, 16, 8, 5, true},     // trimmed receivers, fewer edge rows, D != D_e
+      {11, 37, 32, 32, 8, 0, false},    // a last layer: no edge update
+      {80, 80, 128, 128, 8, 80, true},  // SIMPL's width at 16 / 64 tokens
   };
   for (const auto& c : cases) {
     const auto ours = run_pair(c, sft_pair_train);
@@ -183,9 +182,9 @@ TEST(SftTrainTest, RpeEmbeddingEqualsTheModulesATenMathsInOutputAndGradients) {
     std::vector<torch::Tensor> outs, grads;
     for (const bool fused : {false, true}) {
       proj->zero_grad();
-      auto e = fused ? rpe_embedding_train(
-                           rpe, {lin->weight, lin->bias, ln->weight, ln->bias, 1e-5})
-                     : proj->forward(rpe.permute({2, 1, 0}));
+      auto e = fused
+                   ? rpe_embedding_train(rpe, {lin->weight, lin->bias, ln->weight, ln->bias, 1e-5})
+                   : proj->forward(rpe.permute({2, 1, 0}));
       torch::manual_seed(7);
       (e * torch::randn_like(e)).sum().backward();
       outs.push_back(e.detach());
@@ -233,11 +232,12 @@ TEST(SftTrainTest, FusedTrainingPathEqualsTheFactorizedPath) {
     bool update_edge;
     SftRows rows;
   };
-  for (const auto& c : {Case{true, {}}, Case{true, {12, 7}}, Case{false, {}}, Case{false, {9, -1}}}) {
+  for (const auto& c :
+       {Case{true, {}}, Case{true, {12, 7}}, Case{false, {}}, Case{false, {9, -1}}}) {
     torch::manual_seed(3);
     // Dropout 0 in train mode: both paths are deterministic and must agree.
-    SftLayer layer(SftLayerOptions(64, 32).d_ffn(128).n_head(8).dropout(0.0).update_edge(
-        c.update_edge));
+    SftLayer layer(
+        SftLayerOptions(64, 32).d_ffn(128).n_head(8).dropout(0.0).update_edge(c.update_edge));
     {
       torch::NoGradGuard no_grad;
       for (auto& p : layer->parameters()) p.add_(torch::randn_like(p) * 0.05);

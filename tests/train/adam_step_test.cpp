@@ -1,12 +1,12 @@
 // train::adam_step against torch::optim::Adam::step(): the same parameters and state after several
 // steps (with and without weight decay, a parameter without a gradient, a state taken over from
 // Adam's own step), and version counters bumped for the packed-weight caches.
+#include "jp/train/adam_step.h"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <vector>
-
-#include "jp/train/adam_step.h"
 
 namespace jp::train {
 namespace {

@@ -99,8 +99,8 @@ void adam_step(torch::optim::Adam& optimizer) {
       float* mp = state.exp_avg().data_ptr<float>();
       float* vp = state.exp_avg_sq().data_ptr<float>();
       at::parallel_for(0, p.numel(), 1 << 16, [&](int64_t begin, int64_t end) {
-        update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2,
-               one_b2, wd, sqrt_c2, eps, neg_step);
+        update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2, one_b2,
+               wd, sqrt_c2, eps, neg_step);
       });
       // In-place changes through data pointers: bump the version counters, which caches of
       // packed weights (layers/packed_linear.h) check.

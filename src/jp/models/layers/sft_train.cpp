@@ -34,12 +34,15 @@ bool is_cpu_float(const torch::Tensor& t) {
   return t.defined() && t.device().is_cpu() && t.scalar_type() == torch::kFloat;
 }
 
+// Receiver rows per tile for N senders.
+int64_t tile_rows(int64_t senders) { return std::max<int64_t>(1, kTilePairs / senders); }
+
 // Runs body(tile_begin_row, tile_rows, chunk) over row tiles of `rows` receivers with N senders,
 // tiles split across torch's intra-op threads in contiguous chunks; each chunk is numbered by its
 // first tile, so that per-chunk sums can be added in a fixed order afterwards.
 template <typename Body>
 void for_tiles(int64_t rows, int64_t senders, Body body) {
-  const int64_t tile = std::max<int64_t>(1, kTilePairs / senders);
+  const int64_t tile = tile_rows(senders);
   const int64_t n_tiles = (rows + tile - 1) / tile;
   at::parallel_for(0, n_tiles, 1, [&](int64_t begin, int64_t end) {
     for (int64_t ti = begin; ti < end; ++ti) {
@@ -92,8 +95,8 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
   static variable_list forward(AutogradContext* ctx, Variable edge, Variable recv, Variable send,
                                Variable qk, Variable mask, Variable w_mem, Variable mem_gamma,
                                Variable mem_beta, Variable w_edge, Variable edge_bias,
-                               Variable g_gamma, Variable g_beta, Variable e_gamma,
-                               Variable e_beta, int64_t edge_rows, double eps) {
+                               Variable g_gamma, Variable g_beta, Variable e_gamma, Variable e_beta,
+                               int64_t edge_rows, double eps) {
     const int64_t rows = edge.size(0);
     const int64_t n = edge.size(1);
     const int64_t de = edge.size(2);
@@ -115,7 +118,7 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
 
     const auto w_mem_packed = pack(w_mem);
     const auto w_edge_packed = edge_rows > 0 ? pack(w_edge) : kernels::PackedB{};
-    const int64_t tile = std::max<int64_t>(1, kTilePairs / n);
+    const int64_t tile = tile_rows(n);
     for_tiles(rows, n, [&](int64_t j0, int64_t rt, int64_t /*chunk*/) {
       const int64_t pairs = rt * n;
       const int64_t p0 = j0 * n;
@@ -124,13 +127,12 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
       float* m = mem_buf.data();
       kernels::gemm(cptr(edge) + p0 * de, pairs, w_mem_packed, m);
       kernels::sft_memory_forward(m, cptr(recv) + j0 * dm, cptr(send), cptr(mem_gamma),
-                                  cptr(mem_beta), fptr(xhat_m) + p0 * dm, fptr(rstd_m) + p0, m,
-                                  rt, n, dm, epsf);
+                                  cptr(mem_beta), fptr(xhat_m) + p0 * dm, fptr(rstd_m) + p0, m, rt,
+                                  n, dm, epsf);
       kernels::sft_attention_forward(m, cptr(qk) + j0 * heads * dm,
                                      has_mask ? cptr(mask_t) + p0 * heads : nullptr,
                                      fptr(agg) + j0 * heads * dm,
-                                     has_mask ? fptr(weight_sum) + j0 * heads : nullptr, rt, n,
-                                     dm);
+                                     has_mask ? fptr(weight_sum) + j0 * heads : nullptr, rt, n, dm);
       const int64_t edge_pairs = std::clamp<int64_t>(edge_rows - j0, 0, rt) * n;
       if (edge_pairs > 0) {
         float* g = fptr(edge_out) + p0 * de;
@@ -141,8 +143,8 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
       }
     });
 
-    ctx->save_for_backward({edge, qk, mask_t.defined() ? mask_t : mask, w_mem, mem_gamma, mem_beta, w_edge, g_gamma, g_beta,
-                            e_gamma, e_beta});
+    ctx->save_for_backward({edge, qk, mask_t.defined() ? mask_t : mask, w_mem, mem_gamma, mem_beta,
+                            w_edge, g_gamma, g_beta, e_gamma, e_beta});
     ctx->saved_data["xhat_m"] = xhat_m;
     ctx->saved_data["rstd_m"] = rstd_m;
     ctx->saved_data["xhat_g"] = xhat_g;
@@ -197,7 +199,7 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
     const auto w_mem_t_packed = pack(w_mem_t);
     std::mutex sums_mutex;
     std::map<int64_t, ChunkSums> sums;
-    const int64_t tile = std::max<int64_t>(1, kTilePairs / n);
+    const int64_t tile = tile_rows(n);
     for_tiles(rows, n, [&](int64_t j0, int64_t rt, int64_t chunk) {
       ChunkSums* s = nullptr;
       {
@@ -210,11 +212,12 @@ class SftPairFunction : public torch::autograd::Function<SftPairFunction> {
       const int64_t p0 = j0 * n;
       const int64_t edge_pairs = std::clamp<int64_t>(edge_rows - j0, 0, rt) * n;
       thread_local std::vector<float> buf;
-      buf.resize(static_cast<size_t>(tile * n * (2 * dm + de) + (edge_pairs > 0 ? tile * n * (dm + de) : 0)));
-      float* m = buf.data();                   // [P, D] memory
-      float* d_mem = m + tile * n * dm;        // [P, D] its gradient, then d_pre in place
-      float* d_dir = d_mem + tile * n * dm;    // [EP, D_e] the edge residual's gradient
-      float* d_g = d_dir + tile * n * de;      // [EP, D_e]
+      buf.resize(static_cast<size_t>(tile * n * (2 * dm + de) +
+                                     (edge_pairs > 0 ? tile * n * (dm + de) : 0)));
+      float* m = buf.data();                    // [P, D] memory
+      float* d_mem = m + tile * n * dm;         // [P, D] its gradient, then d_pre in place
+      float* d_dir = d_mem + tile * n * dm;     // [EP, D_e] the edge residual's gradient
+      float* d_g = d_dir + tile * n * de;       // [EP, D_e]
       float* d_mem_edge = d_g + tile * n * de;  // [EP, D]
       // memory from its normalised rows, and the attention's gradient of it.
       kernels::sft_memory_recompute(cptr(xhat_m) + p0 * dm, cptr(mem_gamma), cptr(mem_beta), m,
@@ -326,9 +329,9 @@ class RpeEmbeddingFunction : public torch::autograd::Function<RpeEmbeddingFuncti
       for (int64_t r0 = begin; r0 < end; r0 += kTilePairs) {
         const int64_t count = std::min(kTilePairs, end - r0);
         d_x.resize(static_cast<size_t>(count * de));
-        kernels::sft_rpe_embed_backward(cptr(d_e) + r0 * de, cptr(xhat) + r0 * de,
-                                        cptr(rstd) + r0, cptr(gamma), cptr(beta), d_x.data(),
-                                        fptr(s.gamma), fptr(s.beta), fptr(s.bias), count, de);
+        kernels::sft_rpe_embed_backward(cptr(d_e) + r0 * de, cptr(xhat) + r0 * de, cptr(rstd) + r0,
+                                        cptr(gamma), cptr(beta), d_x.data(), fptr(s.gamma),
+                                        fptr(s.beta), fptr(s.bias), count, de);
         kernels::gemm_tn_acc(cptr(rpe_rm) + r0 * channels, channels, d_x.data(), de,
                              fptr(s.weight_t), channels, de, count);
       }
@@ -358,8 +361,7 @@ bool rpe_embedding_train_applies(const torch::Tensor& rpe, const RpeEmbeddingWei
   return is_cpu_float(rpe) && !rpe.requires_grad() && !autocast_active(rpe.device()) &&
          rpe.dim() == 3 && is_cpu_float(w.weight) && is_cpu_float(w.bias) &&
          is_cpu_float(w.gamma) && is_cpu_float(w.beta) && w.weight.dim() == 2 &&
-         w.weight.size(1) == rpe.size(0) && w.weight.size(0) % 16 == 0 &&
-         w.weight.size(0) <= 1024;
+         w.weight.size(1) == rpe.size(0) && w.weight.size(0) % 16 == 0 && w.weight.size(0) <= 1024;
 }
 
 torch::Tensor rpe_embedding_train(const torch::Tensor& rpe, const RpeEmbeddingWeights& w) {
@@ -382,16 +384,16 @@ bool sft_pair_train_applies(const torch::Tensor& edge, const SftPairWeights& w, 
        !is_cpu_float(w.g_beta) || !is_cpu_float(w.e_gamma) || !is_cpu_float(w.e_beta))) {
     return false;
   }
-  return edge.dim() == 3 && w.w_mem.dim() == 2 && ok_dim(edge.size(2)) &&
-         ok_dim(w.w_mem.size(0)) && w.w_mem.stride(1) == 1;
+  return edge.dim() == 3 && w.w_mem.dim() == 2 && ok_dim(edge.size(2)) && ok_dim(w.w_mem.size(0)) &&
+         w.w_mem.stride(1) == 1;
 }
 
 SftPairOutput sft_pair_train(const torch::Tensor& edge, const torch::Tensor& recv,
                              const torch::Tensor& send, const torch::Tensor& qk,
                              const torch::Tensor& mask, const SftPairWeights& w,
                              int64_t edge_rows) {
-  JP_CHECK(qk.dim() == 3 && sft_pair_train_applies(edge, w, qk.size(1)) && is_cpu_float(qk) && is_cpu_float(recv) &&
-               is_cpu_float(send),
+  JP_CHECK(qk.dim() == 3 && sft_pair_train_applies(edge, w, qk.size(1)) && is_cpu_float(qk) &&
+               is_cpu_float(recv) && is_cpu_float(send),
            "sft_pair_train: inputs it does not take");
   const int64_t rows = edge.size(0);
   const int64_t n = edge.size(1);
@@ -408,11 +410,11 @@ SftPairOutput sft_pair_train(const torch::Tensor& edge, const torch::Tensor& rec
   // LibTorch 1.13's custom functions take no undefined tensor inputs: absent ones are empty.
   const auto none = torch::empty({0}, edge.options());
   auto given = [&](const torch::Tensor& t) { return t.defined() ? t : none; };
-  auto outs = SftPairFunction::apply(
-      edge.contiguous(), recv.contiguous(), send.contiguous(), qk.contiguous(),
-      mask.defined() ? mask.contiguous() : none, w.w_mem, w.mem_gamma, w.mem_beta,
-      given(w.w_edge), given(w.edge_bias), given(w.g_gamma), given(w.g_beta), given(w.e_gamma),
-      given(w.e_beta), edge_rows, w.eps);
+  auto outs = SftPairFunction::apply(edge.contiguous(), recv.contiguous(), send.contiguous(),
+                                     qk.contiguous(), mask.defined() ? mask.contiguous() : none,
+                                     w.w_mem, w.mem_gamma, w.mem_beta, given(w.w_edge),
+                                     given(w.edge_bias), given(w.g_gamma), given(w.g_beta),
+                                     given(w.e_gamma), given(w.e_beta), edge_rows, w.eps);
   SftPairOutput out;
   out.agg = outs[0];
   if (mask.defined()) out.weight_sum = outs[1];

@@ -30,7 +30,7 @@ struct SftPairWeights {
   torch::Tensor edge_bias;  // [D_e]
   torch::Tensor g_gamma;    // [D_e] proj_edge.1
   torch::Tensor g_beta;
-  torch::Tensor e_gamma;    // [D_e] norm_edge
+  torch::Tensor e_gamma;  // [D_e] norm_edge
   torch::Tensor e_beta;
   double eps = 1e-5;
 };
@@ -51,8 +51,7 @@ bool sft_pair_train_applies(const torch::Tensor& edge, const SftPairWeights& w, 
 // edge_rows <= R rows of updated edges (0 when the layer updates none).
 SftPairOutput sft_pair_train(const torch::Tensor& edge, const torch::Tensor& recv,
                              const torch::Tensor& send, const torch::Tensor& qk,
-                             const torch::Tensor& mask, const SftPairWeights& w,
-                             int64_t edge_rows);
+                             const torch::Tensor& mask, const SftPairWeights& w, int64_t edge_rows);
 
 // The RPE embedding relu(LN(W rpe + b)) (proj_rpe_scene) of one scene for training, receiver-
 // major: rpe [C, N(i), N(j)] as the batch holds it -> [N(j), N(i), D_e], the first SFT layer's

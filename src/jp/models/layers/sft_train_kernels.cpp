@@ -36,8 +36,7 @@ JP_INLINE void norm_backward(const float* g, const float* xhat, float rstd, floa
   }
   const Vec m1 = splat(hsum(s1) * inv_dim), m2 = splat(hsum(s2) * inv_dim), rv = splat(rstd);
   for (int k = 0; k < nv; ++k) {
-    store(dx + k * kLanes,
-          rv * (load(g + k * kLanes) - m1 - load(xhat + k * kLanes) * m2));
+    store(dx + k * kLanes, rv * (load(g + k * kLanes) - m1 - load(xhat + k * kLanes) * m2));
   }
 }
 
@@ -61,8 +60,8 @@ JP_INLINE void softmax_senders(float* w, int64_t senders) {
 // out[h, :] = sum_i w[i * 8 + h] x[i, :] for the eight heads, one 8-float column block at a time
 // with the head accumulators in registers.
 template <int V>
-JP_INLINE void weighted_rows(const float* w, const float* x, int64_t senders, int nv,
-                             int64_t dim, float* out) {
+JP_INLINE void weighted_rows(const float* w, const float* x, int64_t senders, int nv, int64_t dim,
+                             float* out) {
   for (int k = 0; k < (V > 0 ? V : nv); ++k) {
     Vec a[kLanes] = {};
     const float* xk = x + k * kLanes;
@@ -77,13 +76,14 @@ JP_INLINE void weighted_rows(const float* w, const float* x, int64_t senders, in
 
 template <int V>
 JP_INLINE void attention_forward_impl(const float* mem, const float* qk, const float* mask,
-                                      float* agg, float* weight_sum, int64_t rows,
-                                      int64_t senders, int64_t dim, float* w) {
+                                      float* agg, float* weight_sum, int64_t rows, int64_t senders,
+                                      int64_t dim, float* w) {
   const int nv = static_cast<int>(dim / kLanes);
   for (int64_t r = 0; r < rows; ++r) {
     const float* x = mem + r * senders * dim;
     const float* q = qk + r * kLanes * dim;
-    for (int64_t i = 0; i < senders; ++i) store(w + i * kLanes, head_scores<V>(q, x + i * dim, nv, dim));
+    for (int64_t i = 0; i < senders; ++i)
+      store(w + i * kLanes, head_scores<V>(q, x + i * dim, nv, dim));
     softmax_senders(w, senders);
     if (mask != nullptr) {
       const float* mk = mask + r * senders * kLanes;
@@ -109,9 +109,9 @@ JP_INLINE void attention_forward_impl(const float* mem, const float* qk, const f
 //   d_mem[i] = sum_h a[i, h] d_agg[h] + d_s[i, h] qk[h],  d_qk[h] = sum_i d_s[i, h] mem[i].
 template <int V>
 JP_INLINE void attention_backward_impl(const float* mem, const float* qk, const float* mask,
-                                       const float* d_agg, const float* d_weight_sum,
-                                       float* d_mem, float* d_qk, int64_t rows, int64_t senders,
-                                       int64_t dim, float* p, float* ds) {
+                                       const float* d_agg, const float* d_weight_sum, float* d_mem,
+                                       float* d_qk, int64_t rows, int64_t senders, int64_t dim,
+                                       float* p, float* ds) {
   const int nv = static_cast<int>(dim / kLanes);
   for (int64_t r = 0; r < rows; ++r) {
     const float* x = mem + r * senders * dim;
@@ -164,9 +164,9 @@ float* scratch(int64_t floats) {
 }  // namespace
 
 JP_KERNEL_CLONES
-void sft_memory_forward(const float* pre, const float* recv, const float* send,
-                        const float* gamma, const float* beta, float* xhat, float* rstd,
-                        float* mem, int64_t rows, int64_t senders, int64_t dim, float eps) {
+void sft_memory_forward(const float* pre, const float* recv, const float* send, const float* gamma,
+                        const float* beta, float* xhat, float* rstd, float* mem, int64_t rows,
+                        int64_t senders, int64_t dim, float eps) {
   check_rows(dim, rows * senders);
   const int nv = static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
@@ -187,8 +187,8 @@ void sft_memory_forward(const float* pre, const float* recv, const float* send,
       centre_scale(xh, mean, sd, xh, nv);
       float* m = mem + t * dim;
       for (int k = 0; k < nv; ++k) {
-        store(m + k * kLanes, relu(load(xh + k * kLanes) * load(gamma + k * kLanes) +
-                                   load(beta + k * kLanes)));
+        store(m + k * kLanes,
+              relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
       }
     }
   }
@@ -203,17 +203,16 @@ void sft_memory_recompute(const float* xhat, const float* gamma, const float* be
     const float* xh = xhat + t * dim;
     float* m = mem + t * dim;
     for (int k = 0; k < nv; ++k) {
-      store(m + k * kLanes, relu(load(xh + k * kLanes) * load(gamma + k * kLanes) +
-                                 load(beta + k * kLanes)));
+      store(m + k * kLanes,
+            relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
     }
   }
 }
 
 JP_KERNEL_CLONES
-void sft_edge_forward(const float* g, const float* edge, const float* g_gamma,
-                      const float* g_beta, const float* e_gamma, const float* e_beta,
-                      float* xhat_g, float* rstd_g, float* out, int64_t pairs, int64_t dim,
-                      float eps) {
+void sft_edge_forward(const float* g, const float* edge, const float* g_gamma, const float* g_beta,
+                      const float* e_gamma, const float* e_beta, float* xhat_g, float* rstd_g,
+                      float* out, int64_t pairs, int64_t dim, float eps) {
   check_rows(dim, pairs);
   const int nv = static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
@@ -227,8 +226,8 @@ void sft_edge_forward(const float* g, const float* edge, const float* g_gamma,
     rstd_g[t] = sd;
     centre_scale(gr, mean, sd, xh, nv);
     for (int k = 0; k < nv; ++k) {
-      const Vec h = relu(load(xh + k * kLanes) * load(g_gamma + k * kLanes) +
-                         load(g_beta + k * kLanes));
+      const Vec h =
+          relu(load(xh + k * kLanes) * load(g_gamma + k * kLanes) + load(g_beta + k * kLanes));
       store(o + k * kLanes, load(er + k * kLanes) + h);
     }
     moments(o, nv, inv_dim, eps, &mean, &sd);
@@ -244,8 +243,8 @@ JP_KERNEL_CLONES
 void sft_edge_backward(const float* d_out, const float* edge, const float* xhat_g,
                        const float* rstd_g, const float* g_gamma, const float* g_beta,
                        const float* e_gamma, const float* e_beta, float* d_edge, float* d_g,
-                       float* acc_g_gamma, float* acc_g_beta, float* acc_e_gamma,
-                       float* acc_e_beta, float* acc_bias, int64_t pairs, int64_t dim, float eps) {
+                       float* acc_g_gamma, float* acc_g_beta, float* acc_e_gamma, float* acc_e_beta,
+                       float* acc_bias, int64_t pairs, int64_t dim, float eps) {
   check_rows(dim, pairs);
   (void)e_beta;  // the output's shift does not enter its gradient
   const int nv = static_cast<int>(dim / kLanes);
@@ -259,8 +258,8 @@ void sft_edge_backward(const float* d_out, const float* edge, const float* xhat_
     float* dg = d_g + t * dim;
     // The residual sum s = edge + relu(LN_g) and its normalised row, recomputed.
     for (int k = 0; k < nv; ++k) {
-      const Vec h = relu(load(xg + k * kLanes) * load(g_gamma + k * kLanes) +
-                         load(g_beta + k * kLanes));
+      const Vec h =
+          relu(load(xg + k * kLanes) * load(g_gamma + k * kLanes) + load(g_beta + k * kLanes));
       store(xhat_e + k * kLanes, load(er + k * kLanes) + h);
     }
     float mean = 0, sd = 0;
@@ -296,8 +295,7 @@ JP_KERNEL_CLONES
 void sft_memory_backward(const float* d_mem, const float* d_extra, int64_t extra_pairs,
                          const float* xhat, const float* rstd, const float* gamma,
                          const float* beta, float* d_pre, float* acc_gamma, float* acc_beta,
-                         float* d_recv, float* d_send, int64_t rows, int64_t senders,
-                         int64_t dim) {
+                         float* d_recv, float* d_send, int64_t rows, int64_t senders, int64_t dim) {
   check_rows(dim, rows * senders);
   const int nv = static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
@@ -353,8 +351,8 @@ void sft_rpe_embed_forward(const float* rpe, const float* weight_t, const float*
     centre_scale(xh, mean, sd, xh, nv);
     float* out = e + t * dim;
     for (int k = 0; k < nv; ++k) {
-      store(out + k * kLanes, relu(load(xh + k * kLanes) * load(gamma + k * kLanes) +
-                                   load(beta + k * kLanes)));
+      store(out + k * kLanes,
+            relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
     }
   }
 }
@@ -409,11 +407,11 @@ void sft_attention_backward(const float* mem, const float* qk, const float* mask
   float* p = buf;
   float* ds = buf + senders * kLanes;
   if (dim == 128) {
-    attention_backward_impl<16>(mem, qk, mask, d_agg, d_weight_sum, d_mem, d_qk, rows, senders,
-                                dim, p, ds);
+    attention_backward_impl<16>(mem, qk, mask, d_agg, d_weight_sum, d_mem, d_qk, rows, senders, dim,
+                                p, ds);
   } else {
-    attention_backward_impl<0>(mem, qk, mask, d_agg, d_weight_sum, d_mem, d_qk, rows, senders,
-                               dim, p, ds);
+    attention_backward_impl<0>(mem, qk, mask, d_agg, d_weight_sum, d_mem, d_qk, rows, senders, dim,
+                               p, ds);
   }
 }
 

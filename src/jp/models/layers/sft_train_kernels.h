@@ -14,9 +14,9 @@ namespace jp::models::kernels {
 
 // x[t] = pre[t] + recv[r] + send[i]; xhat[t] = LN-normalised x[t], rstd[t];
 // mem[t] = relu(gamma * xhat[t] + beta). pre, xhat, mem: [rows * senders, dim] (mem may be pre).
-void sft_memory_forward(const float* pre, const float* recv, const float* send,
-                        const float* gamma, const float* beta, float* xhat, float* rstd,
-                        float* mem, int64_t rows, int64_t senders, int64_t dim, float eps);
+void sft_memory_forward(const float* pre, const float* recv, const float* send, const float* gamma,
+                        const float* beta, float* xhat, float* rstd, float* mem, int64_t rows,
+                        int64_t senders, int64_t dim, float eps);
 
 // mem[t] = relu(gamma * xhat[t] + beta) for `pairs` rows.
 void sft_memory_recompute(const float* xhat, const float* gamma, const float* beta, float* mem,
@@ -24,10 +24,9 @@ void sft_memory_recompute(const float* xhat, const float* gamma, const float* be
 
 // Edge update of `pairs` rows: g holds mem W_pe^T + b. xhat_g, rstd_g: LN_g of g;
 // out = LN_e(edge + relu(g_gamma * xhat_g + g_beta)) (out may be g).
-void sft_edge_forward(const float* g, const float* edge, const float* g_gamma,
-                      const float* g_beta, const float* e_gamma, const float* e_beta,
-                      float* xhat_g, float* rstd_g, float* out, int64_t pairs, int64_t dim,
-                      float eps);
+void sft_edge_forward(const float* g, const float* edge, const float* g_gamma, const float* g_beta,
+                      const float* e_gamma, const float* e_beta, float* xhat_g, float* rstd_g,
+                      float* out, int64_t pairs, int64_t dim, float eps);
 
 // Backward of sft_edge_forward for `pairs` rows, from d_out: d_edge (the residual's gradient),
 // d_g (the gradient of g), the LayerNorm parameter gradients and (acc_bias) the sum of the d_g
@@ -35,8 +34,8 @@ void sft_edge_forward(const float* g, const float* edge, const float* g_gamma,
 void sft_edge_backward(const float* d_out, const float* edge, const float* xhat_g,
                        const float* rstd_g, const float* g_gamma, const float* g_beta,
                        const float* e_gamma, const float* e_beta, float* d_edge, float* d_g,
-                       float* acc_g_gamma, float* acc_g_beta, float* acc_e_gamma,
-                       float* acc_e_beta, float* acc_bias, int64_t pairs, int64_t dim, float eps);
+                       float* acc_g_gamma, float* acc_g_beta, float* acc_e_gamma, float* acc_e_beta,
+                       float* acc_bias, int64_t pairs, int64_t dim, float eps);
 
 // Backward of sft_memory_forward: d_mem [rows * senders, dim] plus, on its first extra_pairs rows,
 // d_extra (may be null) is the gradient of mem; d_pre (may be d_mem) gets the gradient of x,
@@ -45,8 +44,7 @@ void sft_edge_backward(const float* d_out, const float* edge, const float* xhat_
 void sft_memory_backward(const float* d_mem, const float* d_extra, int64_t extra_pairs,
                          const float* xhat, const float* rstd, const float* gamma,
                          const float* beta, float* d_pre, float* acc_gamma, float* acc_beta,
-                         float* d_recv, float* d_send, int64_t rows, int64_t senders,
-                         int64_t dim);
+                         float* d_recv, float* d_send, int64_t rows, int64_t senders, int64_t dim);
 
 // The RPE embedding (proj_rpe_scene = Linear -> LN -> ReLU) of `rows` pair rows:
 //   x = rpe[t] W^T + bias (weight_t = W^T [channels, dim]); xhat[t], rstd[t] its LN;
