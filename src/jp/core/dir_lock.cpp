@@ -76,9 +76,9 @@ const fs::path& DirLock::dir() const {
 Expected<DirLock> DirLock::acquire(const fs::path& dir, std::string_view what) {
   std::error_code ec;
   fs::create_directories(dir, ec);
-  if (ec) return Error(dir.string() + ": cannot create " + std::string(what) + ": " + ec.message());
+  if (ec) return Error{dir.string() + ": cannot create " + std::string(what) + ": " + ec.message()};
   const fs::path key = fs::weakly_canonical(dir, ec);
-  if (ec) return Error(dir.string() + ": " + ec.message());
+  if (ec) return Error{dir.string() + ": " + ec.message()};
 
   std::lock_guard<std::mutex> guard(registry_mutex());
   if (auto found = registry().find(key); found != registry().end()) {
@@ -91,19 +91,19 @@ Expected<DirLock> DirLock::acquire(const fs::path& dir, std::string_view what) {
   const fs::path file = dir / kDirLockName;
   const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
-    return Error(file.string() + ": cannot open the lock file: " + std::strerror(errno));
+    return Error{file.string() + ": cannot open the lock file: " + std::strerror(errno)};
   }
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
     const int error = errno;
     const std::string holder = read_holder(fd);
     ::close(fd);
     if (error == EWOULDBLOCK) {
-      return Error(dir.string() + ": the " + std::string(what) +
+      return Error{dir.string() + ": the " + std::string(what) +
                    " is being written by another process" +
                    (holder.empty() ? std::string() : " (" + holder + ")") +
-                   "; wait for it to finish or choose another folder");
+                   "; wait for it to finish or choose another folder"};
     }
-    return Error(file.string() + ": cannot lock: " + std::strerror(error));
+    return Error{file.string() + ": cannot lock: " + std::strerror(error)};
   }
   // Who holds it, for the refusal of the next writer (informative only).
   const std::string holder = "pid " + std::to_string(static_cast<long>(::getpid())) + " " + self_name();
