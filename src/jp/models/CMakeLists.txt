@@ -1,6 +1,7 @@
 jp_add_library(models
   SOURCES
     simpl_options.cpp
+    model_config.cpp
     model_output.cpp
     threads.cpp
     device.cpp

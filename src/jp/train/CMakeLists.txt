@@ -3,7 +3,7 @@ jp_embed_configs(${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp ${PROJECT_SOUR
 jp_add_library(train
   SOURCES checkpoint_pickle.cpp checkpoint_archive.cpp checkpoint.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp embedded_config_lookup.cpp
-          config_registry.cpp train_config.cpp warm_start.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
+          train_config.cpp warm_start.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
   PUBLIC_DEPS jp::models jp::losses jp::data
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json OpenSSL::Crypto
   TORCH)

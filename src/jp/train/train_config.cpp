@@ -11,26 +11,9 @@
 namespace jp::train {
 
 void TrainConfig::register_fields(ConfigRegistry& r) {
-  r.add_choice("model.kind", "architecture", &model.kind, {"simpl", "cvae"});
-  r.add_choice("model.decoder", "decoder of the SIMPL architecture", &model.decoder,
-               {"mlp", "multi_mlp", "anchor"});
-  r.add("model.anchor_layers", "Anchor Point Transformer layers", &model.anchor_layers);
-  r.add("model.latent_dim", "CVAE latent width D_B", &model.latent_dim);
-  r.add("model.cvae_sft_layers", "CVAE SFT layers per stack", &model.cvae_sft_layers);
-  r.add("model.mean_first", "CVAE: world 1 decodes the prior mean", &model.mean_first);
-  r.add("model.d_embed", "token width D", &model.d_embed);
-  r.add("model.n_scene_layer", "SFT layers", &model.n_scene_layer);
-  r.add("model.n_scene_head", "attention heads", &model.n_scene_head);
-  r.add("model.n_fpn_scale", "ActorNet FPN scales (widths 32, 64, 128, 256 at 4, the reference)",
-        &model.n_fpn_scale);
-  r.add("model.dropout", "SFT dropout", &model.dropout);
-  r.add("model.num_modes", "modes K", &model.num_modes);
-  r.add("model.pred_steps", "future steps T at 10 Hz", &model.pred_steps);
-  r.add("model.bezier_order", "Bezier order of the decoder", &model.bezier_order);
-  r.add_choice("model.fusion_path", "SFT evaluation for inference", &model.fusion_path,
-               {"reference", "factorized", "fused"});
+  model.register_fields(r);
 
-  r.add_choice("loss.kind", "training loss", &loss_kind, {"simpl", "scene", "elbo"});
+  models::register_loss_kind(r, &loss_kind);
   r.add("loss.lambda_reg", "scene loss: regression weight", &scene_loss.lambda_reg);
   r.add("loss.lambda_cls", "scene loss: classification weight", &scene_loss.lambda_cls);
   r.add("loss.beta", "ELBO: weight of the KL term", &beta);
@@ -105,25 +88,7 @@ Status finite_at_least(const char* key, double value, double lo) {
 
 Status TrainConfig::validate() const {
   // The model's keys first, named as in the configuration, before any layer is built.
-  JP_RETURN_IF_ERROR(in_range("model.d_embed", model.d_embed, 2, 4096));
-  JP_RETURN_IF_ERROR(in_range("model.n_scene_layer", model.n_scene_layer, 1, 64));
-  JP_RETURN_IF_ERROR(in_range("model.n_scene_head", model.n_scene_head, 1, 256));
-  if (model.d_embed % model.n_scene_head != 0) {
-    return Error("model.n_scene_head (" + std::to_string(model.n_scene_head) +
-                 ") must divide model.d_embed (" + std::to_string(model.d_embed) + ")");
-  }
-  // The FPN halves the history n_fpn_scale - 1 times: 2^(n_fpn_scale - 1) must divide it.
-  JP_RETURN_IF_ERROR(in_range("model.n_fpn_scale", model.n_fpn_scale, 1, 5));
-  JP_RETURN_IF_ERROR(in_range("model.num_modes", model.num_modes, 1, 64));
-  // AV2 scenarios have 60 future steps (6 s at 10 Hz): the model cannot predict more.
-  JP_RETURN_IF_ERROR(in_range("model.pred_steps", model.pred_steps, 1, av2::kNumFutureSteps));
-  JP_RETURN_IF_ERROR(in_range("model.bezier_order", model.bezier_order, 1, 32));
-  if (!(model.dropout >= 0.0 && model.dropout < 1.0)) {
-    return Error("model.dropout must be in [0, 1), got " + std::to_string(model.dropout));
-  }
-  JP_RETURN_IF_ERROR(in_range("model.anchor_layers", model.anchor_layers, 1, 64));
-  JP_RETURN_IF_ERROR(in_range("model.latent_dim", model.latent_dim, 1, 4096));
-  JP_RETURN_IF_ERROR(in_range("model.cvae_sft_layers", model.cvae_sft_layers, 1, 64));
+  JP_RETURN_IF_ERROR(model.validate());
   for (const auto& [key, value] : {std::pair{"loss.lambda_reg", scene_loss.lambda_reg},
                                    {"loss.lambda_cls", scene_loss.lambda_cls},
                                    {"loss.beta", beta},
@@ -156,26 +121,7 @@ Status TrainConfig::validate() const {
     return Error("run.precision: " + precision.error());
   }
   JP_RETURN_IF_ERROR(in_range("optim.decay_epoch", optim.decay_epoch, 0, 1000000));
-  try {
-    simpl_options().validate();
-  } catch (const ContractError& e) {
-    return Error(std::string("model: ") + e.what());
-  }
-  try {
-    if (model.kind == "cvae") model_spec().simpl.validate();
-  } catch (const ContractError& e) {
-    return Error(std::string("model: ") + e.what());
-  }
-  if (model.anchor_layers < 1) return Error("model.anchor_layers must be >= 1");
-  if (model.latent_dim < 1) return Error("model.latent_dim must be >= 1");
-  if (model.cvae_sft_layers < 1) return Error("model.cvae_sft_layers must be >= 1");
-  if ((model.kind == "cvae") != (loss_kind == "elbo")) {
-    return Error("loss.kind elbo goes with model.kind cvae and only with it (model.kind " +
-                 model.kind + ", loss.kind " + loss_kind + ")");
-  }
-  if (model.kind == "cvae" && model.decoder != "mlp") {
-    return Error("model.decoder applies to model.kind simpl only (the CVAE has its own decoder)");
-  }
+  JP_RETURN_IF_ERROR(models::check_loss_kind(model, loss_kind));
   JP_RETURN_IF_ERROR(loss_settings().validate());
   if (!(optim.lr > 0)) return Error("optim.lr must be > 0");
   if (!(optim.lr_decayed > 0)) return Error("optim.lr_decayed must be > 0");
@@ -216,29 +162,9 @@ Status TrainConfig::validate() const {
   return {};
 }
 
-models::SimplOptions TrainConfig::simpl_options() const {
-  models::SimplOptions o;
-  o.d_actor(model.d_embed).d_lane(model.d_embed).d_rpe(model.d_embed).d_embed(model.d_embed);
-  o.n_scene_layer(model.n_scene_layer).n_scene_head(model.n_scene_head).dropout(model.dropout);
-  o.n_fpn_scale(model.n_fpn_scale);
-  o.num_modes(model.num_modes).pred_steps(model.pred_steps).bezier_order(model.bezier_order);
-  models::FusionPath path = models::FusionPath::kFused;
-  models::parse_fusion_path(model.fusion_path, &path);
-  o.fusion_path(path);
-  return o;
-}
+models::SimplOptions TrainConfig::simpl_options() const { return model.simpl_options(); }
 
-models::ModelSpec TrainConfig::model_spec() const {
-  models::ModelSpec spec;
-  spec.kind = models::parse_model_kind(model.kind).value_or(models::ModelKind::kSimpl);
-  spec.decoder = models::parse_decoder_kind(model.decoder).value_or(models::DecoderKind::kMlp);
-  spec.simpl = simpl_options();
-  spec.anchor_layers = model.anchor_layers;
-  spec.latent_dim = model.latent_dim;
-  spec.cvae_sft_layers = model.cvae_sft_layers;
-  spec.mean_first = model.mean_first;
-  return spec;
-}
+models::ModelSpec TrainConfig::model_spec() const { return model.spec(); }
 
 losses::LossSettings TrainConfig::loss_settings() const {
   losses::LossSettings settings;

@@ -11,29 +11,12 @@
 #include "jp/core/status.h"
 #include "jp/losses/simpl_loss.h"
 #include "jp/losses/training_loss.h"
+#include "jp/core/config_registry.h"
+#include "jp/models/model_config.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/simpl_options.h"
-#include "jp/train/config_registry.h"
 
 namespace jp::train {
-
-struct ModelConfig {
-  std::string kind = "simpl";     // architecture: simpl (SIMPL encoder + decoder) | cvae
-  std::string decoder = "mlp";    // simpl: mlp | multi_mlp | anchor (Anchor Point Transformer)
-  int64_t anchor_layers = 2;      // Anchor Point Transformer layers L
-  int64_t latent_dim = 32;        // CVAE latent width D_B
-  int64_t cvae_sft_layers = 2;    // CVAE SFT layers per stack (prior, posterior, decoder)
-  bool mean_first = true;         // CVAE inference: world 1 decodes the prior mean
-  int64_t d_embed = 128;          // token width D (actor, lane, edge and fusion widths)
-  int64_t n_scene_layer = 4;      // SFT layers
-  int64_t n_scene_head = 8;       // attention heads
-  int64_t n_fpn_scale = 4;        // ActorNet FPN scales (group widths 32, 64, ... 2^(4+n))
-  double dropout = 0.1;           // SFT dropout (train mode)
-  int64_t num_modes = 6;          // K
-  int64_t pred_steps = 60;        // T, future steps at 10 Hz
-  int64_t bezier_order = 7;       // control points - 1
-  std::string fusion_path = "fused";  // reference | factorized | fused (inference only)
-};
 
 struct OptimConfig {
   double lr = 1e-3;                 // learning rate of the `step` schedule before the decay
@@ -80,9 +63,9 @@ struct InitConfig {
 };
 
 struct TrainConfig {
-  ModelConfig model;
+  models::ModelConfig model;  // model.* (models/model_config.h)
   InitConfig init;
-  std::string loss_kind = "simpl";    // loss.kind: simpl | scene | elbo
+  std::string loss_kind = "simpl";    // loss.kind: simpl | scene | elbo (models::register_loss_kind)
   losses::SimplLossOptions loss;      // loss.* of kind simpl
   losses::SceneLossOptions scene_loss;  // loss.lambda_reg, loss.lambda_cls of kind scene
   double beta = 0.05;                 // loss.beta of kind elbo

@@ -14,7 +14,7 @@
 
 #include "jp/core/status.h"
 
-namespace jp::train {
+namespace jp {
 
 class ConfigRegistry {
  public:
@@ -34,8 +34,11 @@ class ConfigRegistry {
   Status set(std::string_view key, std::string_view value);
   // "key=value"
   Status set_assignment(std::string_view assignment);
-  // YAML text or file; `source` names it in errors.
-  Status load_yaml_text(std::string_view text, const std::string& source);
+  // YAML text or file; `source` names it in errors. With `only`, keys for which it returns
+  // false are skipped unread (a section of a larger configuration, e.g. the model keys of the
+  // run configuration stored in a checkpoint); every other key must be registered.
+  Status load_yaml_text(std::string_view text, const std::string& source,
+                        const std::function<bool(std::string_view key)>& only = {});
   Status load_yaml_file(const std::filesystem::path& path);
 
   // Every field as nested YAML with its description as a comment.
@@ -57,4 +60,4 @@ class ConfigRegistry {
   std::vector<Field> fields_;
 };
 
-}  // namespace jp::train
+}  // namespace jp

@@ -1,4 +1,4 @@
-#include "jp/train/config_registry.h"
+#include "jp/core/config_registry.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -11,7 +11,7 @@
 
 #include "jp/core/file_util.h"
 
-namespace jp::train {
+namespace jp {
 
 namespace {
 
@@ -27,7 +27,7 @@ Status parse_integer(std::string_view text, T* out) {
   T value{};
   const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
   if (ec != std::errc() || ptr != t.data() + t.size() || t.empty()) {
-    return Error("'" + t + "' is not an integer in range");
+    return Error{"'" + t + "' is not an integer in range"};
   }
   *out = value;
   return {};
@@ -35,11 +35,11 @@ Status parse_integer(std::string_view text, T* out) {
 
 Status parse_double(std::string_view text, double* out) {
   const std::string t = trim(text);
-  if (t.empty()) return Error("empty value, expected a number");
+  if (t.empty()) return Error{"empty value, expected a number"};
   char* end = nullptr;
   const double value = std::strtod(t.c_str(), &end);
   if (end != t.c_str() + t.size() || !std::isfinite(value)) {
-    return Error("'" + t + "' is not a finite number");
+    return Error{"'" + t + "' is not a finite number"};
   }
   *out = value;
   return {};
@@ -70,13 +70,13 @@ Status walk(const YAML::Node& node, const std::string& prefix,
   if (node.IsSequence()) {
     std::string joined;
     for (const auto& element : node) {
-      if (!element.IsScalar()) return Error(prefix + ": lists must hold plain values");
+      if (!element.IsScalar()) return Error{prefix + ": lists must hold plain values"};
       if (!joined.empty()) joined += ",";
       joined += element.as<std::string>();
     }
     return leaf(prefix, joined);
   }
-  if (node.IsNull()) return Error(prefix + ": no value");
+  if (node.IsNull()) return Error{prefix + ": no value"};
   return leaf(prefix, node.as<std::string>());
 }
 
@@ -91,7 +91,7 @@ void ConfigRegistry::add(std::string key, std::string help, bool* value) {
                        } else if (t == "false" || t == "0" || t == "no" || t == "off") {
                          *value = false;
                        } else {
-                         return Error("'" + t + "' is not a boolean (true/false)");
+                         return Error{"'" + t + "' is not a boolean (true/false)"};
                        }
                        return {};
                      },
@@ -166,7 +166,7 @@ void ConfigRegistry::add_choice(std::string key, std::string help, std::string* 
                        if (std::find(choices.begin(), choices.end(), t) == choices.end()) {
                          std::string valid;
                          for (const auto& c : choices) valid += (valid.empty() ? "" : ", ") + c;
-                         return Error("'" + t + "' is not one of: " + valid);
+                         return Error{"'" + t + "' is not one of: " + valid};
                        }
                        *value = t;
                        return {};
@@ -192,43 +192,45 @@ Status ConfigRegistry::set(std::string_view key, std::string_view value) {
     for (const auto& f : fields_) {
       if (f.key.find(last) != std::string::npos) near += (near.empty() ? "" : ", ") + f.key;
     }
-    return Error("unknown configuration key '" + k + "'" +
-                 (near.empty() ? "" : " (did you mean: " + near + "?)"));
+    return Error{"unknown configuration key '" + k + "'" +
+                 (near.empty() ? "" : " (did you mean: " + near + "?)")};
   }
   const Status status = field->set(value);
-  if (!status) return Error(std::string(key) + ": " + status.message());
+  if (!status) return Error{std::string(key) + ": " + status.message()};
   return {};
 }
 
 Status ConfigRegistry::set_assignment(std::string_view assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string_view::npos || eq == 0) {
-    return Error("--set expects key=value, got '" + std::string(assignment) + "'");
+    return Error{"--set expects key=value, got '" + std::string(assignment) + "'"};
   }
   return set(trim(assignment.substr(0, eq)), assignment.substr(eq + 1));
 }
 
-Status ConfigRegistry::load_yaml_text(std::string_view text, const std::string& source) {
+Status ConfigRegistry::load_yaml_text(std::string_view text, const std::string& source,
+                                      const std::function<bool(std::string_view key)>& only) {
   YAML::Node root;
   try {
     root = YAML::Load(std::string(text));
   } catch (const YAML::Exception& e) {
-    return Error(source + ": not valid YAML: " + e.msg + " (line " +
-                 std::to_string(e.mark.line + 1) + ")");
+    return Error{source + ": not valid YAML: " + e.msg + " (line " +
+                 std::to_string(e.mark.line + 1) + ")"};
   }
   if (root.IsNull()) {
-    return Error(source + ": no configuration keys (an empty file; give the keys to set, e.g. "
-                 "configs/simpl.yaml)");
+    return Error{source + ": no configuration keys (an empty file; give the keys to set, e.g. "
+                 "configs/simpl.yaml)"};
   }
-  if (!root.IsMap()) return Error(source + ": expected a mapping of configuration keys");
+  if (!root.IsMap()) return Error{source + ": expected a mapping of configuration keys"};
   // A key given twice (also `model: {d_embed: ..}` beside `model.d_embed: ..`) is an error: YAML
   // parsers differ in which value wins, and a reader of the file cannot tell either.
   std::map<std::string, int> seen;
   const Status status = walk(root, "", [&](const std::string& key, const std::string& value) {
-    if (seen[key]++ > 0) return Status(Error(key + ": given twice"));
+    if (seen[key]++ > 0) return Status(Error{key + ": given twice"});
+    if (only && !only(key)) return Status();
     return set(key, value);
   });
-  if (!status) return Error(source + ": " + status.message());
+  if (!status) return Error{source + ": " + status.message()};
   return {};
 }
 
@@ -266,7 +268,7 @@ std::string ConfigRegistry::describe() const {
 
 Expected<std::string> ConfigRegistry::get(std::string_view key) const {
   const Field* field = find(key);
-  if (!field) return Error("unknown configuration key '" + std::string(key) + "'");
+  if (!field) return Error{"unknown configuration key '" + std::string(key) + "'"};
   return field->get();
 }
 
@@ -276,4 +278,4 @@ std::vector<std::string> ConfigRegistry::keys() const {
   return out;
 }
 
-}  // namespace jp::train
+}  // namespace jp
