@@ -24,7 +24,7 @@
 
 #include "jp/models/model_factory.h"
 #include "jp/predict/session.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "jp/train/train_config.h"
 #include "shared_scenes.h"
 
@@ -61,13 +61,13 @@ fs::path checkpoint_of(const std::string& name) {
   if (!config) throw std::runtime_error(config.error());
   torch::manual_seed(0);
   auto model = jp::models::make_model(config->model_spec());
-  jp::train::TrainingCheckpoint checkpoint;
+  jp::serialize::TrainingCheckpoint checkpoint;
   checkpoint.config_text = jp::train::dump_train_config(*config);
-  checkpoint.model = jp::train::module_state_dict(*model);
+  checkpoint.model = jp::serialize::module_state_dict(*model);
   checkpoint.lr_schedule.name = "none";
   const fs::path path = shared().cache_dir.parent_path() /
                         ("jp-bench-latency-" + name + "-" + std::to_string(::getpid()) + ".ckpt");
-  if (jp::Status status = jp::train::save_checkpoint(path, checkpoint); !status) {
+  if (jp::Status status = jp::serialize::save_checkpoint(path, checkpoint); !status) {
     throw std::runtime_error(status.message());
   }
   made[name] = path;

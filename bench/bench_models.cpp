@@ -31,7 +31,8 @@
 #include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
-#include "jp/train/checkpoint_archive.h"
+#include "jp/serialize/format/torch_archive.h"
+#include "jp/serialize/tensor_value.h"
 #include "bench_device.h"
 
 #ifndef JP_SOURCE_DIR
@@ -346,16 +347,16 @@ void register_scenes() {
   }
   std::sort(files.begin(), files.end());
   for (const auto& file : files) {
-    auto root = jp::train::read_torch_archive(file);
+    auto root = jp::serialize::read_torch_archive(file);
     if (!root) continue;
     const auto* actors = (*root)->find("ACTORS");
     const auto* lanes = (*root)->find("LANES");
     const auto* rpe = (*root)->find("RPE");
     if (actors == nullptr || lanes == nullptr || rpe == nullptr) continue;
     jp::data::SceneBatch batch;
-    batch.actors = actors->tensor.contiguous();
-    batch.lanes = lanes->tensor.contiguous();
-    batch.rpe = {rpe->tensor.contiguous()};
+    batch.actors = jp::serialize::to_tensor(*actors).contiguous();
+    batch.lanes = jp::serialize::to_tensor(*lanes).contiguous();
+    batch.rpe = {jp::serialize::to_tensor(*rpe).contiguous()};
     batch.num_actors = {batch.actors.size(0)};
     batch.num_lanes = {batch.lanes.size(0)};
     batch = batch.to(jp::bench::device());

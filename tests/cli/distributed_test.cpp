@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "support/run_binary.h"
 #include "support/shared_dir.h"
 
@@ -71,14 +71,14 @@ class DataParallel : public ::testing::Test {
 };
 fs::path* DataParallel::dir_ = nullptr;
 
-jp::train::TrainingCheckpoint load(const std::string& path) {
-  auto checkpoint = jp::train::load_checkpoint(path);
+jp::serialize::TrainingCheckpoint load(const std::string& path) {
+  auto checkpoint = jp::serialize::load_checkpoint(path);
   EXPECT_TRUE(checkpoint) << checkpoint.error();
-  return checkpoint ? *checkpoint : jp::train::TrainingCheckpoint{};
+  return checkpoint ? *checkpoint : jp::serialize::TrainingCheckpoint{};
 }
 
 // The largest absolute difference over every parameter and Adam moment.
-double max_difference(const jp::train::TrainingCheckpoint& a, const jp::train::TrainingCheckpoint& b) {
+double max_difference(const jp::serialize::TrainingCheckpoint& a, const jp::serialize::TrainingCheckpoint& b) {
   EXPECT_EQ(a.model.size(), b.model.size());
   double worst = 0;
   for (size_t i = 0; i < std::min(a.model.size(), b.model.size()); ++i) {

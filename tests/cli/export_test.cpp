@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "support/run_binary.h"
 #include "support/shared_dir.h"
 
@@ -34,8 +34,8 @@ TEST(Export, TheReferenceCheckpointRoundTripsInItsOwnFormat) {
   const auto r = run("export --checkpoint " + golden.string() + " --format simpl-ckpt --out " +
                      (dir / "simpl.ckpt").string());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  auto original = jp::train::read_reference_checkpoint(golden);
-  auto exported = jp::train::read_reference_checkpoint(dir / "simpl.ckpt");
+  auto original = jp::serialize::read_reference_checkpoint(golden);
+  auto exported = jp::serialize::read_reference_checkpoint(dir / "simpl.ckpt");
   ASSERT_TRUE(original) << original.error();
   ASSERT_TRUE(exported) << exported.error();
   EXPECT_EQ(exported->epoch, original->epoch);
@@ -82,8 +82,8 @@ TEST(Export, OtherModelsAreStateDictsWithTheirArchitectureAndBadInputIsOneLine) 
   const auto plain = run("export --checkpoint " + ckpt + " --format state-dict --out " +
                          (dir / "multi_mlp.pt").string());
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
-  auto state = jp::train::read_state_dict_file(dir / "multi_mlp.pt");
-  auto checkpoint = jp::train::load_checkpoint(ckpt);
+  auto state = jp::serialize::read_state_dict_file(dir / "multi_mlp.pt");
+  auto checkpoint = jp::serialize::load_checkpoint(ckpt);
   ASSERT_TRUE(state) << state.error();
   ASSERT_TRUE(checkpoint) << checkpoint.error();
   ASSERT_EQ(state->size(), checkpoint->model.size());

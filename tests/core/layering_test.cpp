@@ -1,9 +1,10 @@
 // The stages' one-way order, enforced: a file under src/jp/<stage>/ includes headers of its own
 // stage and of stages below it only, and the torch-free stages include no LibTorch header. The
 // order is the pipeline's (docs/architecture.md §1):
-//   core < io < av2 < synth, scene < eval < joint, render < data < models < losses < train
-//   < predict < experiment < cli
-// Stages of the same rank (synth and scene, joint and render) do not include each other.
+//   core < io < av2 < synth, scene < eval < joint, render < data < models, serialize < losses
+//   < train < predict < experiment < cli
+// Stages of the same rank (synth and scene, joint and render, models and serialize) do not
+// include each other. serialize/format/ (the checkpoint reader the fuzzer links) is torch-free.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -30,6 +31,8 @@ const std::map<std::string, int>& ranks() {
 
 const std::set<std::string> kTorchFree = {"core", "io", "av2", "synth", "scene", "eval", "joint",
                                           "render"};
+// Torch-free folders inside torch stages.
+const std::set<std::string> kTorchFreeFolders = {"serialize/format"};
 
 struct Violation {
   std::string where;
@@ -51,6 +54,8 @@ std::vector<Violation> scan(const fs::path& src) {
     for (const auto& entry : fs::recursive_directory_iterator(stage_dir.path())) {
       const auto ext = entry.path().extension();
       if (!entry.is_regular_file() || (ext != ".h" && ext != ".cpp")) continue;
+      const std::string folder = fs::relative(entry.path().parent_path(), src).generic_string();
+      const bool torch_free = kTorchFree.count(stage) > 0 || kTorchFreeFolders.count(folder) > 0;
       std::ifstream in(entry.path());
       int line_no = 0;
       for (std::string line; std::getline(in, line);) {
@@ -66,8 +71,9 @@ std::vector<Violation> scan(const fs::path& src) {
           } else if (target_rank->second >= rank->second) {
             out.push_back({where, stage + " includes " + target + ", which is not below it"});
           }
-        } else if (kTorchFree.count(stage) && std::regex_search(line, torch_include)) {
-          out.push_back({where, stage + " is torch-free but includes a LibTorch header"});
+        } else if (torch_free && std::regex_search(line, torch_include)) {
+          out.push_back({where, (kTorchFree.count(stage) ? stage : folder) +
+                                    " is torch-free but includes a LibTorch header"});
         }
       }
     }
@@ -88,15 +94,21 @@ TEST(Layering, TheScanFindsUpwardAndTorchIncludes) {
   fs::create_directories(root / "io");
   fs::create_directories(root / "eval");
   fs::create_directories(root / "train");
+  fs::create_directories(root / "serialize" / "format");
   std::ofstream(root / "io" / "a.cpp") << "#include \"jp/io/a.h\"\n#include \"jp/av2/scenario.h\"\n";
   std::ofstream(root / "eval" / "b.h") << "#include <torch/torch.h>\n#include \"jp/av2/types.h\"\n";
   std::ofstream(root / "train" / "c.cpp") << "#include <torch/torch.h>\n#include \"jp/models/m.h\"\n";
+  std::ofstream(root / "serialize" / "d.cpp") << "#include <torch/types.h>\n";
+  std::ofstream(root / "serialize" / "format" / "e.cpp") << "#include <c10/core/ScalarType.h>\n";
+  std::ofstream(root / "serialize" / "f.cpp") << "#include \"jp/models/model_config.h\"\n";
   const auto violations = scan(root);
-  ASSERT_EQ(violations.size(), 2u);
+  ASSERT_EQ(violations.size(), 4u);
   std::set<std::string> whats;
   for (const auto& v : violations) whats.insert(v.what);
   EXPECT_TRUE(whats.count("io includes av2, which is not below it"));
   EXPECT_TRUE(whats.count("eval is torch-free but includes a LibTorch header"));
+  EXPECT_TRUE(whats.count("serialize/format is torch-free but includes a LibTorch header"));
+  EXPECT_TRUE(whats.count("serialize includes models, which is not below it"));
 }
 
 }  // namespace

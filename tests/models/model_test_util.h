@@ -12,7 +12,8 @@
 
 #include "jp/data/scene_batch.h"
 #include "jp/models/model_output.h"
-#include "jp/train/checkpoint_archive.h"
+#include "jp/serialize/format/torch_archive.h"
+#include "jp/serialize/tensor_value.h"
 
 namespace jp::testing {
 
@@ -57,13 +58,13 @@ inline OutputDiff diff_outputs(const models::ModelOutput& a, const models::Model
 
 // A plain {name: tensor} golden file (scenes/<id>.pt), read with our torch.save reader.
 inline std::map<std::string, torch::Tensor> load_tensor_dict(const std::filesystem::path& path) {
-  auto root = train::read_torch_archive(path);
+  auto root = serialize::read_torch_archive(path);
   if (!root) throw std::runtime_error(root.error());
   std::map<std::string, torch::Tensor> out;
   for (const auto& [key, value] : (*root)->entries) {
-    if (key->is(train::pickle::Value::Kind::kString) &&
-        value->is(train::pickle::Value::Kind::kTensor)) {
-      out[key->string_value] = value->tensor;
+    if (key->is(serialize::pickle::Value::Kind::kString) &&
+        value->is(serialize::pickle::Value::Kind::kTensor)) {
+      out[key->string_value] = serialize::to_tensor(*value);
     }
   }
   return out;

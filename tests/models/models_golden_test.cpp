@@ -12,7 +12,7 @@
 
 #include "jp/models/decoders/mlp_decoder.h"
 #include "jp/models/simpl/simpl_model.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "model_test_util.h"
 #include "support/shared_dir.h"
 
@@ -62,7 +62,7 @@ class SimplGoldenTest : public ::testing::Test {
     if (!model_) {
       torch::manual_seed(0);
       model_ = std::make_unique<SimplModel>();
-      const auto status = train::load_reference_checkpoint(
+      const auto status = serialize::load_reference_checkpoint(
           golden_dir() / "simpl_av2_random_seed0.ckpt", **model_);
       ASSERT_TRUE(status) << status.message();
       (*model_)->eval();
@@ -112,7 +112,7 @@ TEST_F(SimplGoldenTest, ParameterNamesShapesAndOrderMatchParamsTsv) {
     EXPECT_EQ(params[idx].value().sizes().vec(), rows[idx].shape) << rows[idx].name;
   }
   EXPECT_TRUE(fresh->named_buffers().is_empty());
-  EXPECT_EQ(train::module_state_dict(*fresh).size(), 240u);
+  EXPECT_EQ(serialize::module_state_dict(*fresh).size(), 240u);
 }
 
 TEST_F(SimplGoldenTest, LoadedParametersMatchParamsTsvSums) {
@@ -126,7 +126,7 @@ TEST_F(SimplGoldenTest, LoadedParametersMatchParamsTsvSums) {
   }
   // The plain-dict copy of the checkpoint holds bit-identical tensors, and so does what
   // LibTorch's own torch::pickle_load reads from it.
-  auto plain = train::read_state_dict_file(golden_dir() / "simpl_av2_random_seed0.plain.pt");
+  auto plain = serialize::read_state_dict_file(golden_dir() / "simpl_av2_random_seed0.plain.pt");
   ASSERT_TRUE(plain) << plain.error();
   ASSERT_EQ(plain->size(), 240u);
   std::ifstream file(golden_dir() / "simpl_av2_random_seed0.plain.pt", std::ios::binary);

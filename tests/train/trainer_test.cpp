@@ -10,13 +10,15 @@
 #include "jp/data/scene_cache.h"
 #include "jp/scene/simpl_scene.h"
 #include "jp/synth/generator.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "jp/train/lr_schedule.h"
 #include "jp/train/trainer.h"
 #include "support/shared_dir.h"
 
 namespace jp::train {
 namespace {
+
+using serialize::load_checkpoint;
 
 // A cache of `count` synthetic scenes (generator indices start..start+count).
 std::filesystem::path make_cache(const std::filesystem::path& dir, int64_t start, int64_t count) {

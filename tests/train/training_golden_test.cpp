@@ -26,12 +26,17 @@
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/scene/simpl_scene.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 #include "support/run_binary.h"
 #include "support/shared_dir.h"
 
 namespace jp::train {
 namespace {
+
+using serialize::load_checkpoint;
+using serialize::load_reference_checkpoint;
+using serialize::read_state_dict_file;
+using serialize::StateDict;
 
 namespace fs = std::filesystem;
 

@@ -13,7 +13,7 @@ if(JP_WITH_TORCH)
   target_sources(jointpred PRIVATE commands/preprocess.cpp commands/train.cpp
                                    commands/predict.cpp commands/eval.cpp commands/experiment.cpp
                                    commands/export.cpp)
-  target_link_libraries(jointpred PRIVATE jp::data jp::models jp::train jp::predict jp::experiment)
+  target_link_libraries(jointpred PRIVATE jp::data jp::models jp::serialize jp::train jp::predict jp::experiment)
   target_compile_definitions(jointpred PRIVATE JP_WITH_TORCH=1)
 endif()
 if(JP_WITH_RENDER)

@@ -25,7 +25,8 @@
 #include "jp/predict/predict_dataset.h"
 #include "jp/predict/predictor.h"
 #include "jp/scene/simpl_scene.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/serialize/file_digest.h"
 #include "jp/train/embedded_configs.h"
 #include "jp/train/trainer.h"
 #include "jp/train/warm_start.h"
@@ -79,7 +80,7 @@ Expected<ModelRun> train_or_load(const std::string& name, const train::TrainConf
   std::error_code ec;
   bool resume = false;
   if (fs::exists(last, ec)) {
-    JP_ASSIGN_OR_RETURN(auto checkpoint, train::load_checkpoint(last));
+    JP_ASSIGN_OR_RETURN(auto checkpoint, serialize::load_checkpoint(last));
     // The same run if everything but the thread count matches (parsed and dumped again, so keys
     // added since the run was written take their defaults).
     auto stored = train::load_train_config_text(checkpoint.config_text, last.string(), {});
@@ -626,7 +627,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
       // Started from the source model's weights; the file's hash makes it part of the run's
       // identity, so a retrained source means a new run, not a silently reused one.
       const fs::path source = options.out / "runs" / options.warm_start_from / train::kLastCheckpointName;
-      JP_ASSIGN_OR_RETURN(const std::string sha, train::sha256_file_hex(source));
+      JP_ASSIGN_OR_RETURN(const std::string sha, serialize::sha256_file_hex(source));
       config.init.checkpoint = source.string();
       config.init.partial = true;
       config.init.sha256 = sha;

@@ -10,10 +10,10 @@
 #include "jp/data/collate.h"
 #include "jp/core/check.h"
 #include "jp/models/device.h"
+#include "jp/models/model_config.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/simpl/simpl_model.h"
-#include "jp/train/checkpoint.h"
-#include "jp/train/train_config.h"
+#include "jp/serialize/checkpoint.h"
 
 namespace jp::predict {
 
@@ -27,28 +27,29 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
   if (!parsed) return Error("--device: " + parsed.error());
   const torch::Device device = *parsed;
   LoadedModel loaded;
-  auto ours = train::load_checkpoint(checkpoint);
+  auto ours = serialize::load_checkpoint(checkpoint);
   if (ours) {
-    auto config = train::load_train_config_text(ours->config_text, checkpoint.string(), {});
+    auto config = models::read_trained_model_config(ours->config_text, checkpoint.string());
     if (!config) return Error(config.error());
     try {
-      loaded.model = models::make_model(config->model_spec());
+      loaded.model = models::make_model(config->model.spec());
     } catch (const ContractError& e) {
       return Error(checkpoint.string() + ": bad model configuration: " + e.what());
     }
-    JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, ours->model, checkpoint.string()));
+    JP_RETURN_IF_ERROR(serialize::load_state_dict(*loaded.model, ours->model, checkpoint.string()));
     loaded.joint = config->joint();
-    const std::string arch = config->model.kind == "cvae" ? "cvae" : "simpl/" + config->model.decoder;
+    const std::string arch =
+        config->model.kind == "cvae" ? "cvae" : "simpl/" + config->model.decoder;
     loaded.description = "jointpred checkpoint (epoch " + std::to_string(ours->epoch) + ", " +
                          arch + ", loss " + config->loss_kind + ")";
   } else {
-    auto state = train::read_state_dict_file(checkpoint);
+    auto state = serialize::read_state_dict_file(checkpoint);
     if (!state) {
       return Error(checkpoint.string() + ": neither a jointpred checkpoint (" + ours.error() +
                    ") nor a SIMPL state dict (" + state.error() + ")");
     }
     loaded.model = std::make_shared<models::SimplModelImpl>(models::SimplOptions{});
-    JP_RETURN_IF_ERROR(train::load_state_dict(*loaded.model, *state, checkpoint.string()));
+    JP_RETURN_IF_ERROR(serialize::load_state_dict(*loaded.model, *state, checkpoint.string()));
     loaded.description = "SIMPL state dict";
   }
   loaded.model->to(device);

@@ -1,11 +1,10 @@
 include(EmbedConfigs)
 jp_embed_configs(${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp ${PROJECT_SOURCE_DIR}/configs)
 jp_add_library(train
-  SOURCES checkpoint_pickle.cpp checkpoint_archive.cpp checkpoint.cpp
-          ${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp embedded_config_lookup.cpp
-          train_config.cpp warm_start.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
-  PUBLIC_DEPS jp::models jp::losses jp::data
-  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json OpenSSL::Crypto
+  SOURCES ${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp embedded_config_lookup.cpp
+          train_config.cpp optimizer_state.cpp warm_start.cpp lr_schedule.cpp simpl_evaluator.cpp communicator.cpp trainer.cpp
+  PUBLIC_DEPS jp::models jp::serialize jp::losses jp::data
+  PRIVATE_DEPS nlohmann_json::nlohmann_json
   TORCH)
 # The NCCL process group exists only in a CUDA LibTorch (Debian's is CPU-only).
 if(TARGET torch_cuda)

@@ -24,8 +24,10 @@
 #include "jp/models/model_factory.h"
 #include "jp/models/precision.h"
 #include "jp/models/threads.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/serialize/file_digest.h"
 #include "jp/train/lr_schedule.h"
+#include "jp/train/optimizer_state.h"
 #include "jp/train/warm_start.h"
 
 namespace jp::train {
@@ -254,7 +256,7 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
   if (!resume && !config.init.checkpoint.empty() && config.init.sha256.empty()) {
     // The warm-start file's digest goes into config.yaml and every checkpoint (the CLI has
     // computed it already; a library caller may leave it to the trainer).
-    JP_ASSIGN_OR_RETURN(config.init.sha256, sha256_file_hex(config.init.checkpoint));
+    JP_ASSIGN_OR_RETURN(config.init.sha256, serialize::sha256_file_hex(config.init.checkpoint));
   }
   std::unique_ptr<Trainer> trainer(new Trainer());
   trainer->config_ = config;
@@ -329,7 +331,8 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
   }
   if (!resume && !config.init.checkpoint.empty()) {
     // Warm start: the file's weights, then a fresh optimizer and schedule below.
-    JP_ASSIGN_OR_RETURN(const StateDict weights, read_model_weights(config.init.checkpoint));
+    JP_ASSIGN_OR_RETURN(const serialize::StateDict weights,
+                        serialize::read_model_weights(config.init.checkpoint));
     JP_ASSIGN_OR_RETURN(const WarmStartReport report,
                         apply_warm_start(*s.model, weights, config.init.partial,
                                          config.init.checkpoint));
@@ -353,9 +356,9 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
                    (s.rank > 0 ? " on rank " + std::to_string(s.rank) +
                                      "; every rank reads the run folder to resume" : ""));
     }
-    JP_ASSIGN_OR_RETURN(auto checkpoint, load_checkpoint(last));
+    JP_ASSIGN_OR_RETURN(auto checkpoint, serialize::load_checkpoint(last));
     JP_RETURN_IF_ERROR(check_resume_identity(config, checkpoint.config_text, run_dir));
-    JP_RETURN_IF_ERROR(load_state_dict(*s.model, checkpoint.model, last.string()));
+    JP_RETURN_IF_ERROR(serialize::load_state_dict(*s.model, checkpoint.model, last.string()));
     JP_RETURN_IF_ERROR(import_adam_state(checkpoint.optimizer, *s.optimizer, last.string()));
     s.model->to(s.device);
     if (s.device != torch::Device(torch::kCPU)) {  // the restored moments live on the host
@@ -636,11 +639,11 @@ Status Trainer::validate(EpochRecord* record) {
 
 Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
   auto& s = *state_;
-  TrainingCheckpoint checkpoint;
+  serialize::TrainingCheckpoint checkpoint;
   checkpoint.epoch = epochs_done;
   checkpoint.config_text = s.config_text;
   // Host copies (the model and optimizer stay where they are).
-  checkpoint.model = module_state_dict(*s.model);
+  checkpoint.model = serialize::module_state_dict(*s.model);
   for (auto& [name, tensor] : checkpoint.model) tensor = tensor.detach().to(torch::kCPU);
   checkpoint.optimizer = export_adam_state(*s.optimizer);
   for (auto& [index, state] : checkpoint.optimizer.state) {
@@ -651,7 +654,7 @@ Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
   checkpoint.lr_schedule.name = s.schedule->name();
   checkpoint.lr_schedule.last_epoch = epochs_done - 1;
   checkpoint.lr_schedule.last_lr = {s.schedule->lr(std::max<int64_t>(epochs_done - 1, 0))};
-  return save_checkpoint(path, checkpoint);
+  return serialize::save_checkpoint(path, checkpoint);
 }
 
 std::string Trainer::last_good_checkpoint_text() const {
@@ -740,7 +743,8 @@ Expected<TrainSummary> Trainer::run(int64_t stop_epoch) {
 }
 
 Status check_warm_start(const TrainConfig& config) {
-  JP_ASSIGN_OR_RETURN(const StateDict weights, read_model_weights(config.init.checkpoint));
+  JP_ASSIGN_OR_RETURN(const serialize::StateDict weights,
+                        serialize::read_model_weights(config.init.checkpoint));
   std::shared_ptr<models::MotionModelImpl> model;
   try {
     model = models::make_model(config.model_spec());

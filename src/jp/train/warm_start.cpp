@@ -1,14 +1,13 @@
 #include "jp/train/warm_start.h"
 
-#include <openssl/evp.h>
 #include <torch/torch.h>
 
-#include <cstdio>
-#include <memory>
 #include <set>
 #include <unordered_map>
 
 namespace jp::train {
+
+using serialize::StateDict;
 
 namespace {
 
@@ -61,17 +60,6 @@ std::string shared_decoder_name(const std::string& name) {
 
 }  // namespace
 
-Expected<StateDict> read_model_weights(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return Error(path.string() + ": no such file");
-  auto ours = load_checkpoint(path);
-  if (ours) return std::move(ours->model);
-  auto state = read_state_dict_file(path);
-  if (state) return state;
-  return Error(path.string() + ": neither a jointpred checkpoint (" + ours.error() +
-               ") nor a SIMPL / plain state dict (" + state.error() + ")");
-}
-
 std::string WarmStartReport::summary() const {
   std::string out = "loaded " + std::to_string(loaded) + " of " + std::to_string(model_tensors) +
                     " tensors";
@@ -89,9 +77,9 @@ std::string WarmStartReport::summary() const {
 Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const StateDict& weights,
                                            bool partial, const std::string& source) {
   if (!partial) {
-    JP_RETURN_IF_ERROR(load_state_dict(module, weights, source));
+    JP_RETURN_IF_ERROR(serialize::load_state_dict(module, weights, source));
     WarmStartReport report;
-    report.model_tensors = static_cast<int64_t>(module_state_dict(module).size());
+    report.model_tensors = static_cast<int64_t>(serialize::module_state_dict(module).size());
     report.loaded = report.model_tensors;
     return report;
   }
@@ -100,7 +88,7 @@ Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const Stat
   std::set<std::string> used;
   for (const auto& [name, tensor] : weights) by_name.emplace(name, &tensor);
   torch::NoGradGuard no_grad;
-  const StateDict targets = module_state_dict(module);
+  const StateDict targets = serialize::module_state_dict(module);
   report.model_tensors = static_cast<int64_t>(targets.size());
   for (const auto& [name, target] : targets) {
     const auto found = by_name.find(name);
@@ -141,31 +129,6 @@ Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const Stat
                  "shape (" + std::to_string(weights.size()) + " in the file)");
   }
   return report;
-}
-
-Expected<std::string> sha256_file_hex(const std::filesystem::path& path) {
-  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
-  if (!file) return Error(path.string() + ": cannot open");
-  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
-  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) {
-    return Error("sha256: OpenSSL could not start a digest");
-  }
-  std::vector<unsigned char> buffer(1 << 20);
-  size_t n = 0;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), file.get())) > 0) {
-    if (EVP_DigestUpdate(ctx.get(), buffer.data(), n) != 1) return Error("sha256: digest failed");
-  }
-  if (std::ferror(file.get())) return Error(path.string() + ": read error");
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int size = 0;
-  if (EVP_DigestFinal_ex(ctx.get(), digest, &size) != 1) return Error("sha256: digest failed");
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < size; ++i) {
-    out += hex[digest[i] >> 4];
-    out += hex[digest[i] & 15];
-  }
-  return out;
 }
 
 }  // namespace jp::train

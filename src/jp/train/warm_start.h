@@ -1,8 +1,9 @@
 // Warm starts (`train --init FILE [--init-partial]`): a new run whose weights come from a
 // checkpoint, with a fresh optimizer and schedule.
 //
-// The file may be a jointpred training checkpoint (its model weights), a SIMPL reference .ckpt
-// ({epoch, state_dict, opt_state}) or a plain {name: tensor} .pt. Exact mode needs every tensor
+// The weights come from serialize::read_model_weights: a jointpred training checkpoint (its
+// model weights), a SIMPL reference .ckpt ({epoch, state_dict, opt_state}) or a plain
+// {name: tensor} .pt. Exact mode needs every tensor
 // of the model, by name and shape, and nothing else (the error names the first mismatches);
 // partial mode (a different architecture, e.g. a joint model or the CVAE's encoders from a
 // trained SIMPL) copies every tensor whose name and shape match and reports what it loaded,
@@ -22,12 +23,9 @@
 #include <vector>
 
 #include "jp/core/status.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
 
 namespace jp::train {
-
-// The model weights of any of the three formats; the error names the file and why it is none.
-Expected<StateDict> read_model_weights(const std::filesystem::path& path);
 
 struct WarmStartReport {
   int64_t loaded = 0;                 // tensors copied
@@ -38,10 +36,8 @@ struct WarmStartReport {
   std::string summary() const;        // "loaded 200 of 240 tensors, 40 new, 3 ignored (a, b, c)"
 };
 
-Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module, const StateDict& weights,
+Expected<WarmStartReport> apply_warm_start(torch::nn::Module& module,
+                                           const serialize::StateDict& weights,
                                            bool partial, const std::string& source);
-
-// Lower-case hex SHA-256 of a file's bytes (OpenSSL), recorded with the run's configuration.
-Expected<std::string> sha256_file_hex(const std::filesystem::path& path);
 
 }  // namespace jp::train

@@ -19,8 +19,8 @@
 #include "jp/cli/command.h"
 #include "jp/core/file_util.h"
 #include "jp/models/simpl/simpl_model.h"
-#include "jp/train/checkpoint.h"
-#include "jp/train/warm_start.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/serialize/file_digest.h"
 
 namespace jp::cli {
 
@@ -35,8 +35,8 @@ struct ExportOptions {
 // What any input format holds: the tensors, and when the file has them the optimizer state,
 // the epoch and the run's configuration.
 struct Source {
-  train::StateDict model;
-  std::optional<train::AdamState> optimizer;
+  serialize::StateDict model;
+  std::optional<serialize::AdamState> optimizer;
   int64_t epoch = 0;
   std::string config_text;  // jointpred checkpoints only
   std::string kind;         // "jointpred checkpoint", "SIMPL reference checkpoint", "state dict"
@@ -46,7 +46,7 @@ Source read_source(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throw CommandError(path + ": no such file");
   Source source;
-  auto ours = train::load_checkpoint(path);
+  auto ours = serialize::load_checkpoint(path);
   if (ours) {
     source.model = std::move(ours->model);
     source.optimizer = std::move(ours->optimizer);
@@ -55,7 +55,7 @@ Source read_source(const std::string& path) {
     source.kind = "jointpred checkpoint";
     return source;
   }
-  auto reference = train::read_reference_checkpoint(path);
+  auto reference = serialize::read_reference_checkpoint(path);
   if (reference) {
     source.model = std::move(reference->state_dict);
     source.optimizer = std::move(reference->opt_state);
@@ -63,7 +63,7 @@ Source read_source(const std::string& path) {
     source.kind = "SIMPL reference checkpoint";
     return source;
   }
-  auto plain = train::read_state_dict_file(path);
+  auto plain = serialize::read_state_dict_file(path);
   if (!plain) {
     throw CommandError(path + ": not a jointpred checkpoint, a SIMPL checkpoint or a state dict (" +
                        plain.error() + ")");
@@ -75,9 +75,9 @@ Source read_source(const std::string& path) {
 
 // Empty when `model` holds exactly the reference SIMPL's tensors (names, order and shapes),
 // else the first difference.
-std::string reference_mismatch(const train::StateDict& model) {
+std::string reference_mismatch(const serialize::StateDict& model) {
   const models::SimplModel reference;
-  const train::StateDict expected = train::module_state_dict(*reference);
+  const serialize::StateDict expected = serialize::module_state_dict(*reference);
   if (model.size() != expected.size()) {
     return std::to_string(model.size()) + " tensors, the reference SIMPL has " +
            std::to_string(expected.size());
@@ -101,9 +101,9 @@ std::string reference_mismatch(const train::StateDict& model) {
 
 // A fresh Adam state for a file without one: the reference's optimizer defaults (lr 1e-3, Adam's
 // betas and eps), no moments yet, one group of every parameter.
-train::AdamState fresh_adam(size_t num_params) {
-  train::AdamState adam;
-  train::AdamParamGroup group;
+serialize::AdamState fresh_adam(size_t num_params) {
+  serialize::AdamState adam;
+  serialize::AdamParamGroup group;
   for (size_t i = 0; i < num_params; ++i) group.params.push_back(static_cast<int64_t>(i));
   adam.param_groups.push_back(group);
   return adam;
@@ -131,11 +131,11 @@ int run_export(const ExportOptions& options) {
       throw CommandError(options.checkpoint + ": not the SIMPL reference's architecture (" + why +
                          "); the reference's code cannot load it: use --format state-dict");
     }
-    train::ReferenceCheckpoint reference;
+    serialize::ReferenceCheckpoint reference;
     reference.epoch = source.epoch;
     reference.state_dict = source.model;
     reference.opt_state = source.optimizer ? *source.optimizer : fresh_adam(source.model.size());
-    if (Status status = train::save_reference_checkpoint(out, reference); !status) {
+    if (Status status = serialize::save_reference_checkpoint(out, reference); !status) {
       throw CommandError(status.message());
     }
     std::printf("exported %s (epoch %lld, %zu tensors%s) -> %s (SIMPL reference checkpoint)\n",
@@ -143,14 +143,14 @@ int run_export(const ExportOptions& options) {
                 source.optimizer ? ", Adam state" : ", fresh Adam state", out.c_str());
     return 0;
   }
-  if (Status status = train::save_state_dict_file(out, source.model); !status) {
+  if (Status status = serialize::save_state_dict_file(out, source.model); !status) {
     throw CommandError(status.message());
   }
   nlohmann::ordered_json side;
   side["format"] = "jointpred.state_dict";
   side["format_version"] = 1;
   side["source"] = options.checkpoint;
-  auto sha = train::sha256_file_hex(options.checkpoint);
+  auto sha = serialize::sha256_file_hex(options.checkpoint);
   if (sha) side["source_sha256"] = *sha;
   side["source_kind"] = source.kind;
   side["epoch"] = source.epoch;

@@ -25,7 +25,8 @@
 #include "jp/core/log.h"
 #include "jp/data/cache_builder.h"
 #include "jp/models/device.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/serialize/file_digest.h"
 #include "jp/train/communicator.h"
 #include "jp/train/trainer.h"
 #include "jp/train/warm_start.h"
@@ -67,7 +68,7 @@ int run_train(const TrainOptions& options) {
     overrides.push_back("init.checkpoint=" + options.init);
     if (options.init_partial) overrides.push_back("init.partial=true");
     // Recorded with the configuration (config.yaml, checkpoints): which file, which bytes.
-    auto digest = train::sha256_file_hex(options.init);
+    auto digest = serialize::sha256_file_hex(options.init);
     if (!digest) throw CommandError("--init: " + digest.error());
     overrides.push_back("init.sha256=" + *digest);
   } else if (options.init_partial) {
@@ -77,7 +78,7 @@ int run_train(const TrainOptions& options) {
   Expected<train::TrainConfig> config = Error("unset");
   if (options.resume) {
     const fs::path last = run_dir / train::kLastCheckpointName;
-    auto checkpoint = train::load_checkpoint(last);
+    auto checkpoint = serialize::load_checkpoint(last);
     if (!checkpoint) throw CommandError("--resume: " + checkpoint.error());
     if (!options.config.empty()) {
       log::warn("--resume: using the configuration stored in {}, not {}", last.string(),

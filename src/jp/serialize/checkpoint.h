@@ -1,10 +1,11 @@
-// Checkpoints: the SIMPL reference format (read), plain {name: tensor} .pt files (read), and our
-// own training checkpoints (write + read). All of them are torch.save zip archives
-// (checkpoint_archive.h), so Python's torch.load can open ours too.
+// Checkpoints: the SIMPL reference format (read + write), plain {name: tensor} .pt files (read +
+// write), and our own training checkpoints (the jointpred checkpoint record, write + read). All
+// of them are torch.save zip archives (format/torch_archive.h), so Python's torch.load can open
+// ours too; reading one never executes code from it (format/pickle.h). Applying an optimizer
+// state to a torch::optim::Adam is the trainer's (train/optimizer_state.h).
 #pragma once
 
 #include <torch/nn/module.h>
-#include <torch/optim/adam.h>
 #include <torch/types.h>
 
 #include <cstdint>
@@ -17,7 +18,7 @@
 
 #include "jp/core/status.h"
 
-namespace jp::train {
+namespace jp::serialize {
 
 // Ordered name -> tensor, like nn.Module.state_dict().
 using StateDict = std::vector<std::pair<std::string, torch::Tensor>>;
@@ -100,14 +101,8 @@ StateDict module_state_dict(const torch::nn::Module& module);
 Status load_state_dict(torch::nn::Module& module, const StateDict& state,
                        const std::string& source);
 
-// Adam <-> AdamState. import checks the parameter count and every state tensor's shape.
-AdamState export_adam_state(const torch::optim::Adam& optimizer);
-Status import_adam_state(const AdamState& state, torch::optim::Adam& optimizer,
-                         const std::string& source);
-
-// Reads a reference checkpoint into `module` (and `optimizer` when given).
-Status load_reference_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
-                                 torch::optim::Adam* optimizer = nullptr);
+// Reads a reference checkpoint's weights into `module` (strict, as load_state_dict).
+Status load_reference_checkpoint(const std::filesystem::path& path, torch::nn::Module& module);
 
 // ---- our format ----
 
@@ -118,4 +113,10 @@ inline constexpr int64_t kCheckpointVersion = 1;
 Status save_checkpoint(const std::filesystem::path& path, const TrainingCheckpoint& checkpoint);
 Expected<TrainingCheckpoint> load_checkpoint(const std::filesystem::path& path);
 
-}  // namespace jp::train
+// ---- any of the three ----
+
+// The model weights of a jointpred checkpoint, a SIMPL reference .ckpt or a plain {name: tensor}
+// .pt; the error names the file and why it is none of them.
+Expected<StateDict> read_model_weights(const std::filesystem::path& path);
+
+}  // namespace jp::serialize

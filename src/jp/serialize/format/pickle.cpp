@@ -1,6 +1,4 @@
-#include "jp/train/checkpoint_pickle.h"
-
-#include <c10/core/ScalarType.h>
+#include "jp/serialize/format/pickle.h"
 
 #include <array>
 #include <bit>
@@ -11,33 +9,36 @@
 #include <stdexcept>
 #include <unordered_map>
 
-namespace jp::train::pickle {
+#include "jp/core/check.h"
+
+namespace jp::serialize::pickle {
 
 namespace {
 
 // ---- dtype <-> storage / dtype globals ----
 
 struct DtypeName {
-  torch::ScalarType dtype;
+  Dtype dtype;
+  size_t size;
   const char* storage;  // torch.<storage>
   const char* dtype_name;  // torch.<dtype_name>
 };
 
 constexpr std::array<DtypeName, 10> kDtypes = {{
-    {torch::kFloat32, "FloatStorage", "float32"},
-    {torch::kFloat64, "DoubleStorage", "float64"},
-    {torch::kFloat16, "HalfStorage", "float16"},
-    {torch::kBFloat16, "BFloat16Storage", "bfloat16"},
-    {torch::kInt64, "LongStorage", "int64"},
-    {torch::kInt32, "IntStorage", "int32"},
-    {torch::kInt16, "ShortStorage", "int16"},
-    {torch::kInt8, "CharStorage", "int8"},
-    {torch::kUInt8, "ByteStorage", "uint8"},
-    {torch::kBool, "BoolStorage", "bool"},
+    {Dtype::kFloat32, 4, "FloatStorage", "float32"},
+    {Dtype::kFloat64, 8, "DoubleStorage", "float64"},
+    {Dtype::kFloat16, 2, "HalfStorage", "float16"},
+    {Dtype::kBFloat16, 2, "BFloat16Storage", "bfloat16"},
+    {Dtype::kInt64, 8, "LongStorage", "int64"},
+    {Dtype::kInt32, 4, "IntStorage", "int32"},
+    {Dtype::kInt16, 2, "ShortStorage", "int16"},
+    {Dtype::kInt8, 1, "CharStorage", "int8"},
+    {Dtype::kUInt8, 1, "ByteStorage", "uint8"},
+    {Dtype::kBool, 1, "BoolStorage", "bool"},
 }};
 
-std::optional<torch::ScalarType> storage_dtype(const std::string& global) {
-  if (global == "torch.UntypedStorage") return torch::kUInt8;
+std::optional<Dtype> storage_dtype(const std::string& global) {
+  if (global == "torch.UntypedStorage") return Dtype::kUInt8;
   for (const auto& entry : kDtypes) {
     if (global == std::string("torch.") + entry.storage) return entry.dtype;
   }
@@ -51,7 +52,7 @@ bool is_dtype_global(const std::string& global) {
   return false;
 }
 
-const char* storage_name(torch::ScalarType dtype) {
+const char* storage_name(Dtype dtype) {
   for (const auto& entry : kDtypes) {
     if (entry.dtype == dtype) return entry.storage;
   }
@@ -92,8 +93,9 @@ class Unpickler {
   size_t offset() const { return op_offset_; }
 
  private:
-  // Limits against hostile input: nesting and memo size.
+  // Limits against hostile input: stack, nesting and memo size.
   static constexpr size_t kMaxStack = size_t{1} << 22;
+  static constexpr uint32_t kMaxDepth = 512;
   static constexpr size_t kMaxMemo = size_t{1} << 24;
 
   [[noreturn]] void fail(const std::string& message) const { throw ParseError(message); }
@@ -156,8 +158,11 @@ class Unpickler {
     push(it->second);
   }
 
-  static void add_items(Value& target, std::vector<ValuePtr> items, const char* op);
-  void set_items(Value& target, std::vector<ValuePtr> items, const char* op);
+  // `child` goes into `parent` (a new tuple, or a list or dict not yet held by another).
+  void adopt(Value& parent, const ValuePtr& child);
+  ValuePtr make_tuple(std::vector<ValuePtr> items);
+  void add_items(const ValuePtr& target, std::vector<ValuePtr> items, const char* op);
+  void set_items(const ValuePtr& target, std::vector<ValuePtr> items, const char* op);
   ValuePtr reduce(const ValuePtr& callable, const ValuePtr& args);
   ValuePtr persistent_load(const ValuePtr& pid);
   ValuePtr rebuild_tensor(const std::vector<ValuePtr>& args);
@@ -170,37 +175,64 @@ class Unpickler {
   std::vector<size_t> marks_;
   std::unordered_map<uint32_t, ValuePtr> memo_;
   std::map<std::string, ValuePtr> storages_;
-  // Per-dict key index, so that SETITEMS stays linear on large (or hostile) dicts.
-  std::unordered_map<const Value*, std::unordered_map<std::string, size_t>> dict_index_;
+  // Per-dict key index, so that SETITEMS stays linear on large (or hostile) dicts. The dict is
+  // kept alive with its index, so that its address is never reused by another.
+  struct DictIndex {
+    ValuePtr dict;
+    std::unordered_map<std::string, size_t> slots;
+  };
+  std::unordered_map<const Value*, DictIndex> dict_index_;
 };
 
-void Unpickler::add_items(Value& target, std::vector<ValuePtr> items, const char* op) {
-  if (!target.is(Value::Kind::kList)) {
-    throw ParseError(std::string(op) + " on a " + target.kind_name() + ", expected a list");
-  }
-  for (auto& item : items) target.items.push_back(std::move(item));
+void Unpickler::adopt(Value& parent, const ValuePtr& child) {
+  if (child->depth >= kMaxDepth) fail("pickle nesting deeper than " + std::to_string(kMaxDepth));
+  parent.depth = std::max(parent.depth, child->depth + 1);
+  if (child.get() == &parent) fail("a container that holds itself (cycles are not supported)");
+  child->held = true;
 }
 
-void Unpickler::set_items(Value& target, std::vector<ValuePtr> items, const char* op) {
-  if (!target.is(Value::Kind::kDict)) {
-    fail(std::string(op) + " on a " + target.kind_name() + ", expected a dict");
+ValuePtr Unpickler::make_tuple(std::vector<ValuePtr> items) {
+  auto tuple = Value::tuple({});
+  for (const auto& item : items) adopt(*tuple, item);
+  tuple->items = std::move(items);
+  return tuple;
+}
+
+void Unpickler::add_items(const ValuePtr& target, std::vector<ValuePtr> items, const char* op) {
+  if (!target->is(Value::Kind::kList)) {
+    fail(std::string(op) + " on a " + target->kind_name() + ", expected a list");
   }
+  if (target->held) fail(std::string(op) + " on a list that another container holds");
+  for (auto& item : items) {
+    adopt(*target, item);
+    target->items.push_back(std::move(item));
+  }
+}
+
+void Unpickler::set_items(const ValuePtr& target, std::vector<ValuePtr> items, const char* op) {
+  if (!target->is(Value::Kind::kDict)) {
+    fail(std::string(op) + " on a " + target->kind_name() + ", expected a dict");
+  }
+  if (target->held) fail(std::string(op) + " on a dict that another container holds");
   if (items.size() % 2 != 0) fail(std::string(op) + " with an odd number of items");
+  auto& index = dict_index_[target.get()];
+  index.dict = target;
   for (size_t idx = 0; idx < items.size(); idx += 2) {
     const auto& key = items[idx];
     if (!key->is(Value::Kind::kString) && !key->is(Value::Kind::kInt)) {
       fail(std::string(op) + ": unsupported dict key type " + key->kind_name());
     }
+    adopt(*target, key);
+    adopt(*target, items[idx + 1]);
     // Python semantics: a repeated key replaces the value in place.
-    auto& index = dict_index_[&target];
     std::string slot(1, key->is(Value::Kind::kString) ? 's' : 'i');
     slot.append(key->is(Value::Kind::kString) ? key->string_value
                                               : std::to_string(key->int_value));
-    auto [it, inserted] = index.emplace(slot, target.entries.size());
+    auto [it, inserted] = index.slots.emplace(slot, target->entries.size());
     if (inserted) {
-      target.entries.emplace_back(key, items[idx + 1]);
+      target->entries.emplace_back(key, items[idx + 1]);
     } else {
-      target.entries[it->second].second = items[idx + 1];
+      target->entries[it->second].second = items[idx + 1];
     }
   }
 }
@@ -222,17 +254,28 @@ ValuePtr Unpickler::persistent_load(const ValuePtr& pid) {
   if (!dtype) fail("unsupported storage type " + type->string_value);
   if (numel->int_value < 0) fail("negative storage size");
   if (auto it = storages_.find(key->string_value); it != storages_.end()) {
-    if (it->second->tensor.scalar_type() != *dtype ||
-        it->second->tensor.numel() != numel->int_value) {
+    const Storage& known = *it->second->tensor.storage;
+    if (known.dtype != *dtype || known.numel != numel->int_value) {
       fail("storage '" + key->string_value + "' referenced with different types/sizes");
     }
     return it->second;
   }
   auto data = loader_(key->string_value, *dtype, numel->int_value);
   if (!data) fail(data.error());
+  const size_t element = element_size(*dtype);
+  const std::span<const uint8_t> record = *data;
+  if (record.size() % element != 0 ||
+      record.size() / element != static_cast<uint64_t>(numel->int_value)) {
+    fail("storage record 'data/" + key->string_value + "' has " + std::to_string(record.size()) +
+         " bytes, expected " + std::to_string(numel->int_value) + " x " + dtype_name(*dtype));
+  }
+  auto owned = std::make_shared<Storage>();
+  owned->dtype = *dtype;
+  owned->numel = numel->int_value;
+  owned->location = location->string_value;
+  owned->bytes.assign(record.begin(), record.end());
   auto storage = make(Value::Kind::kStorage);
-  storage->tensor = std::move(data).value();
-  storage->location = location->string_value;
+  storage->tensor.storage = std::move(owned);
   storages_[key->string_value] = storage;
   return storage;
 }
@@ -260,28 +303,40 @@ ValuePtr Unpickler::rebuild_tensor(const std::vector<ValuePtr>& args) {
     fail("_rebuild_tensor_v2: backward hooks are not supported");
   }
   const int64_t offset = args[1]->int_value;
-  const auto size = int_tuple(*args[2], "tensor size");
-  const auto stride = int_tuple(*args[3], "tensor stride");
+  auto size = int_tuple(*args[2], "tensor size");
+  auto stride = int_tuple(*args[3], "tensor stride");
   if (size.size() != stride.size()) fail("tensor size and stride differ in rank");
-  const int64_t numel = storage->tensor.numel();
-  int64_t extent = 1;  // one past the last element addressed
-  bool empty = false;
+  const StoragePtr& data = storage->tensor.storage;
+  const int64_t numel = data->numel;
+  // The last element addressed, and the element count, without overflow.
+  int64_t last = 0;
+  int64_t count = 1;
   for (size_t d = 0; d < size.size(); ++d) {
     if (size[d] < 0 || stride[d] < 0) fail("negative tensor size or stride");
-    if (size[d] == 0) empty = true;
-    if (size[d] > 0 && stride[d] > 0 && (size[d] - 1) > (INT64_MAX / 2) / stride[d]) {
+    if (size[d] == 0) {
+      count = 0;
+      continue;
+    }
+    int64_t span = 0;
+    if (__builtin_mul_overflow(size[d] - 1, stride[d], &span) ||
+        __builtin_add_overflow(last, span, &last)) {
       fail("tensor extent overflows");
     }
-    extent += (size[d] - 1) * stride[d];
+    if (count != 0 && __builtin_mul_overflow(count, size[d], &count)) {
+      fail("tensor element count overflows");
+    }
   }
-  if (offset < 0 || (!empty && offset + extent > numel)) {
+  int64_t end = 0;  // one past the last element addressed
+  if (offset < 0 || (count != 0 && (__builtin_add_overflow(offset, last, &end) || end >= numel))) {
     fail("tensor view [offset " + std::to_string(offset) + "] exceeds its storage of " +
          std::to_string(numel) + " elements");
   }
-  auto t = empty ? torch::empty(size, storage->tensor.options())
-                 : storage->tensor.as_strided(size, stride, offset);
-  auto tensor = Value::from_tensor(t);
-  tensor->location = storage->location;
+  TensorView view;
+  view.storage = data;
+  view.offset = count == 0 ? 0 : offset;
+  view.sizes = std::move(size);
+  view.strides = std::move(stride);
+  auto tensor = Value::from_view(std::move(view));
   return tensor;
 }
 
@@ -371,47 +426,47 @@ ValuePtr Unpickler::run() {
         push(Value::string(std::string(reinterpret_cast<const char*>(p), n)));
         break;
       }
-      case ')': push(Value::tuple({})); break;                                 // EMPTY_TUPLE
-      case 't': push(Value::tuple(pop_to_mark())); break;                      // TUPLE
+      case ')': push(make_tuple({})); break;                                 // EMPTY_TUPLE
+      case 't': push(make_tuple(pop_to_mark())); break;                      // TUPLE
       case 0x85: {                                                             // TUPLE1
         auto a = pop();
-        push(Value::tuple({a}));
+        push(make_tuple({a}));
         break;
       }
       case 0x86: {                                                             // TUPLE2
         auto b = pop();
         auto a = pop();
-        push(Value::tuple({a, b}));
+        push(make_tuple({a, b}));
         break;
       }
       case 0x87: {                                                             // TUPLE3
         auto c = pop();
         auto b = pop();
         auto a = pop();
-        push(Value::tuple({a, b, c}));
+        push(make_tuple({a, b, c}));
         break;
       }
       case ']': push(Value::list({})); break;                                  // EMPTY_LIST
       case 'a': {                                                              // APPEND
         auto item = pop();
-        add_items(*top(), {item}, "APPEND");
+        add_items(top(), {item}, "APPEND");
         break;
       }
       case 'e': {                                                              // APPENDS
         auto items = pop_to_mark();
-        add_items(*top(), std::move(items), "APPENDS");
+        add_items(top(), std::move(items), "APPENDS");
         break;
       }
       case '}': push(Value::dict()); break;                                    // EMPTY_DICT
       case 's': {                                                              // SETITEM
         auto value = pop();
         auto key = pop();
-        set_items(*top(), {key, value}, "SETITEM");
+        set_items(top(), {key, value}, "SETITEM");
         break;
       }
       case 'u': {                                                              // SETITEMS
         auto items = pop_to_mark();
-        set_items(*top(), std::move(items), "SETITEMS");
+        set_items(top(), std::move(items), "SETITEMS");
         break;
       }
       case 'c': {                                                              // GLOBAL
@@ -421,7 +476,7 @@ ValuePtr Unpickler::run() {
         if (full != kOrderedDict && full != kRebuildTensor && full != kRebuildParameter &&
             full != kRestoreTypeTag && !is_typed_list_builder(full) && !storage_dtype(full) &&
             !is_dtype_global(full)) {
-          fail("unsupported global '" + full + "'");
+          fail("unsupported global '" + full + "' (not in the allow-list; loading runs no code)");
         }
         auto g = make(Value::Kind::kGlobal);
         g->string_value = full;
@@ -529,7 +584,7 @@ class Pickler {
     byte('G');
     for (int idx = 7; idx >= 0; --idx) byte(static_cast<uint8_t>(bits >> (8 * idx)));
   }
-  void tuple_of_ints(c10::IntArrayRef values) {
+  void tuple_of_ints(const std::vector<int64_t>& values) {
     if (values.empty()) {
       byte(')');
       return;
@@ -543,26 +598,28 @@ class Pickler {
     byte(')');
     byte('R');
   }
-  void tensor(const torch::Tensor& t, const std::string& location) {
-    const char* storage = storage_name(t.scalar_type());
-    JP_CHECK(storage != nullptr, "pickle: unsupported tensor dtype ", t.scalar_type());
-    auto data = t.detach().to(torch::kCPU).contiguous().clone();
-    const std::string key = std::to_string(storages_->size());
-    storages_->push_back({key, data});
+  void tensor(const TensorView& view) {
+    JP_CHECK(view.storage != nullptr, "pickle: a tensor without storage");
+    const Storage& data = *view.storage;
+    JP_CHECK(data.bytes.size() == static_cast<uint64_t>(data.numel) * element_size(data.dtype),
+             "pickle: storage bytes do not match its numel");
+    JP_CHECK(view.sizes.size() == view.strides.size(), "pickle: tensor size and stride ranks");
+    auto [it, inserted] = keys_.emplace(view.storage.get(), std::to_string(storages_->size()));
+    if (inserted) storages_->push_back({it->second, view.storage});
     global("torch._utils", "_rebuild_tensor_v2");
     byte('(');
     // persistent id ('storage', torch.<Type>Storage, key, location, numel)
     byte('(');
     string("storage");
-    global("torch", storage);
-    string(key);
-    string(location);
-    integer(data.numel());
+    global("torch", storage_name(data.dtype));
+    string(it->second);
+    string(data.location);
+    integer(data.numel);
     byte('t');
     byte('Q');
-    integer(0);
-    tuple_of_ints(data.sizes());
-    tuple_of_ints(data.strides());
+    integer(view.offset);
+    tuple_of_ints(view.sizes);
+    tuple_of_ints(view.strides);
     byte(0x89);  // requires_grad False
     empty_ordered_dict();
     byte('t');
@@ -605,7 +662,7 @@ class Pickler {
           byte('u');
         }
         break;
-      case Value::Kind::kTensor: tensor(v.tensor, v.location); break;
+      case Value::Kind::kTensor: tensor(v.tensor); break;
       case Value::Kind::kStorage:
       case Value::Kind::kGlobal:
         JP_CHECK(false, "pickle: cannot write a bare ", v.kind_name());
@@ -613,6 +670,7 @@ class Pickler {
   }
 
   std::vector<StorageRecord>* storages_;
+  std::unordered_map<const Storage*, std::string> keys_;  // one record per distinct storage
   std::vector<uint8_t> out_;
 };
 
@@ -654,10 +712,24 @@ ValuePtr Value::dict(bool ordered) {
   v->ordered = ordered;
   return v;
 }
-ValuePtr Value::from_tensor(torch::Tensor tensor) {
+ValuePtr Value::from_view(TensorView view) {
   auto v = make(Kind::kTensor);
-  v->tensor = std::move(tensor);
+  v->tensor = std::move(view);
   return v;
+}
+
+size_t element_size(Dtype dtype) {
+  for (const auto& entry : kDtypes) {
+    if (entry.dtype == dtype) return entry.size;
+  }
+  return 1;
+}
+
+const char* dtype_name(Dtype dtype) {
+  for (const auto& entry : kDtypes) {
+    if (entry.dtype == dtype) return entry.dtype_name;
+  }
+  return "?";
 }
 
 const Value* Value::find(std::string_view key) const {
@@ -695,9 +767,8 @@ Expected<ValuePtr> unpickle(std::span<const uint8_t> bytes, const StorageLoader&
     return unpickler.run();
   } catch (const ParseError& error) {
     return Error{context + ": " + error.what() + " at byte " + std::to_string(unpickler.offset())};
-  } catch (const c10::Error& error) {
-    return Error{context + ": " + error.what_without_backtrace() + " at byte " +
-                 std::to_string(unpickler.offset())};
+  } catch (const std::bad_alloc&) {
+    return Error{context + ": out of memory at byte " + std::to_string(unpickler.offset())};
   }
 }
 
@@ -706,4 +777,4 @@ std::vector<uint8_t> pickle(const Value& root, std::vector<StorageRecord>* stora
   return Pickler(storages).run(root);
 }
 
-}  // namespace jp::train::pickle
+}  // namespace jp::serialize::pickle

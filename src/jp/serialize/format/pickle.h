@@ -15,13 +15,21 @@
 // (torch.float32, ...), and the data-free type tags of LibTorch's torch::pickle_save
 // (torch.jit._pickle.restore_type_tag, build_intlist/doublelist/boollist/tensorlist).
 // Persistent ids: ('storage', <storage type>, key, location, numel).
+//
+// Loading runs no code: GLOBAL resolves only the names above (anything else, e.g. os.system or
+// builtins.eval, is refused when the GLOBAL opcode is read), REDUCE calls none of them but
+// builds the value each stands for, and every other opcode (INST, OBJ, NEWOBJ, EXT*, STACK_GLOBAL,
+// PERSID, protocol 3+ frames) is an error. Containers are not modified once another holds them,
+// so the value tree has no cycles, and its depth is bounded.
+//
+// This layer is torch-free (the fuzzer links it without LibTorch): a tensor is a view on a
+// Storage, the record's bytes; serialize/tensor_value.h turns it into a torch::Tensor.
 #pragma once
-
-#include <torch/types.h>
 
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -30,7 +38,34 @@
 
 #include "jp/core/status.h"
 
-namespace jp::train::pickle {
+namespace jp::serialize::pickle {
+
+// The element types torch.save stores (torch.<Type>Storage / torch.<dtype>).
+enum class Dtype : uint8_t {
+  kFloat32, kFloat64, kFloat16, kBFloat16, kInt64, kInt32, kInt16, kInt8, kUInt8, kBool,
+};
+size_t element_size(Dtype dtype);
+const char* dtype_name(Dtype dtype);  // "float32", ...
+
+// One storage record: `numel` elements of `dtype`, little-endian, as torch.save writes them.
+struct Storage {
+  Dtype dtype = Dtype::kFloat32;
+  int64_t numel = 0;
+  // The storage location torch.save recorded ("cpu", "cuda:0", ...). The data is always read
+  // onto the CPU (as torch.load with map_location="cpu"); the writer records this string.
+  std::string location = "cpu";
+  std::vector<uint8_t> bytes;  // numel * element_size(dtype)
+};
+using StoragePtr = std::shared_ptr<const Storage>;
+
+// A tensor as _rebuild_tensor_v2 describes it: a strided view on a storage, checked to lie
+// inside it.
+struct TensorView {
+  StoragePtr storage;
+  int64_t offset = 0;            // in elements
+  std::vector<int64_t> sizes;
+  std::vector<int64_t> strides;  // in elements
+};
 
 struct Value;
 using ValuePtr = std::shared_ptr<Value>;
@@ -47,11 +82,11 @@ struct Value {
   std::vector<ValuePtr> items;                          // kTuple, kList
   std::vector<std::pair<ValuePtr, ValuePtr>> entries;   // kDict, insertion order
   bool ordered = false;                                 // kDict from collections.OrderedDict
-  torch::Tensor tensor;                                 // kTensor; kStorage: flat [numel]
-  // kTensor, kStorage: the storage location torch.save recorded ("cpu", "cuda:0", ...). The
-  // data is always read onto the CPU (as torch.load with map_location="cpu"); the writer
-  // records this string.
-  std::string location = "cpu";
+  TensorView tensor;                                    // kTensor; kStorage: .storage only
+  // Reader bookkeeping: nesting depth (1 for a leaf), and whether a container holds the value
+  // (held values are never modified, which keeps the tree acyclic).
+  uint32_t depth = 1;
+  bool held = false;
 
   static ValuePtr none();
   static ValuePtr boolean(bool value);
@@ -61,7 +96,7 @@ struct Value {
   static ValuePtr tuple(std::vector<ValuePtr> items);
   static ValuePtr list(std::vector<ValuePtr> items);
   static ValuePtr dict(bool ordered = false);
-  static ValuePtr from_tensor(torch::Tensor tensor);
+  static ValuePtr from_view(TensorView view);
 
   bool is(Kind k) const { return kind == k; }
   // Dict entry with a string key, or nullptr.
@@ -72,24 +107,25 @@ struct Value {
   const char* kind_name() const;
 };
 
-// Loads the bytes of storage `key` (numel elements of dtype) as a flat CPU tensor.
-using StorageLoader =
-    std::function<Expected<torch::Tensor>(const std::string& key, torch::ScalarType dtype,
-                                          int64_t numel)>;
+// The bytes of storage record `key`, which the pickle says holds `numel` elements of `dtype`
+// (the reader checks the size it gets), or an error (missing record, corrupt record).
+using StorageLoader = std::function<Expected<std::span<const uint8_t>>(
+    const std::string& key, Dtype dtype, int64_t numel)>;
 
-// Parses a pickle; errors are "<context>: <cause> at byte <offset>".
+// Parses a pickle; errors are "<context>: <cause> at byte <offset>". A storage's record must
+// hold exactly numel elements of its dtype.
 Expected<ValuePtr> unpickle(std::span<const uint8_t> bytes, const StorageLoader& load_storage,
                             const std::string& context);
 
-// A tensor's storage, as the writer emits it.
+// A storage record, as the writer emits it.
 struct StorageRecord {
   std::string key;      // record name under data/
-  torch::Tensor data;   // contiguous CPU tensor
+  StoragePtr storage;
 };
 
 // Serialises `root` in torch.save's protocol-2 layout: tensors become _rebuild_tensor_v2 calls on
-// persistent storages, appended to `storages` (keys "0", "1", ...). Readable by Python's torch.load
-// (with the archive of checkpoint_archive.h) and by unpickle().
+// persistent storages, appended to `storages` (keys "0", "1", ..., one per distinct Storage).
+// Readable by Python's torch.load (with the archive of torch_archive.h) and by unpickle().
 std::vector<uint8_t> pickle(const Value& root, std::vector<StorageRecord>* storages);
 
-}  // namespace jp::train::pickle
+}  // namespace jp::serialize::pickle

@@ -1,15 +1,17 @@
-// The SIMPL reference checkpoint (../shared/golden/simpl_av2_random_seed0.ckpt), read as the
-// reference's save_ckpt wrote it.
+// The SIMPL reference checkpoint (golden/simpl_av2_random_seed0.ckpt of the reference data
+// folder), read as the reference's save_ckpt wrote it; and loaded into a model and an Adam
+// (the optimizer half is train/optimizer_state.h).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <fstream>
 
 #include "jp/models/simpl/simpl_model.h"
-#include "jp/train/checkpoint.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/train/optimizer_state.h"
 #include "support/shared_dir.h"
 
-namespace jp::train {
+namespace jp::serialize {
 namespace {
 
 std::filesystem::path ckpt_path() {
@@ -55,7 +57,7 @@ TEST(ReferenceCheckpointTest, LoadsIntoModelAndOptimizer) {
   JP_REQUIRE_SHARED();
   models::SimplModel model;
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(0.5));
-  const auto status = load_reference_checkpoint(ckpt_path(), *model, &adam);
+  const auto status = train::load_reference_checkpoint(ckpt_path(), *model, adam);
   ASSERT_TRUE(status) << status.message();
   const auto& options = static_cast<torch::optim::AdamOptions&>(adam.param_groups()[0].options());
   EXPECT_EQ(options.lr(), 1e-4);
@@ -111,4 +113,4 @@ TEST(ReferenceCheckpointTest, TruncatedOrCorruptCopiesGiveErrors) {
 }
 
 }  // namespace
-}  // namespace jp::train
+}  // namespace jp::serialize

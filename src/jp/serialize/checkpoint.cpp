@@ -1,14 +1,13 @@
-#include "jp/train/checkpoint.h"
-
-#include <torch/serialize.h>
+#include "jp/serialize/checkpoint.h"
 
 #include <set>
 #include <sstream>
 #include <unordered_map>
 
-#include "jp/train/checkpoint_archive.h"
+#include "jp/serialize/format/torch_archive.h"
+#include "jp/serialize/tensor_value.h"
 
-namespace jp::train {
+namespace jp::serialize {
 
 namespace {
 
@@ -55,14 +54,14 @@ Expected<StateDict> to_state_dict(const Value& v, const std::string& where) {
       return Error{where + "['" + key->string_value + "'] is a " + value->kind_name() +
                    ", expected a tensor"};
     }
-    out.emplace_back(key->string_value, value->tensor);
+    out.emplace_back(key->string_value, to_tensor(*value));
   }
   return out;
 }
 
 ValuePtr from_state_dict(const StateDict& state) {
   auto dict = Value::dict(/*ordered=*/true);
-  for (const auto& [name, tensor] : state) dict->set(name, Value::from_tensor(tensor));
+  for (const auto& [name, tensor] : state) dict->set(name, tensor_value(tensor));
   return dict;
 }
 
@@ -111,8 +110,8 @@ Expected<AdamState> to_adam_state(const Value& v, const std::string& where) {
     if (!value->is(Kind::kDict)) return Error{sw + " is not a dict"};
     AdamParamState ps;
     const Value* step = value->find("step");
-    if (step != nullptr && step->is(Kind::kTensor) && step->tensor.numel() == 1) {
-      ps.step = static_cast<int64_t>(step->tensor.item<double>());
+    if (step != nullptr && step->is(Kind::kTensor) && to_tensor(*step).numel() == 1) {
+      ps.step = static_cast<int64_t>(to_tensor(*step).item<double>());
     } else {
       JP_ASSIGN_OR_RETURN(double s, as_number(step, sw + ".step"));
       ps.step = static_cast<int64_t>(s);
@@ -123,7 +122,7 @@ Expected<AdamState> to_adam_state(const Value& v, const std::string& where) {
       if (t == nullptr || !t->is(Kind::kTensor)) {
         return Error{sw + "." + name + " is missing or not a tensor"};
       }
-      return t->tensor;
+      return to_tensor(*t);
     };
     JP_ASSIGN_OR_RETURN(ps.exp_avg, tensor("exp_avg", true));
     JP_ASSIGN_OR_RETURN(ps.exp_avg_sq, tensor("exp_avg_sq", true));
@@ -139,12 +138,11 @@ ValuePtr from_adam_state(const AdamState& adam) {
   for (const auto& [idx, ps] : adam.state) {
     auto entry = Value::dict();
     // torch >= 1.12 keeps `step` as a float tensor.
-    entry->set("step", Value::from_tensor(torch::tensor(static_cast<double>(ps.step),
-                                                        torch::kFloat32)));
-    entry->set("exp_avg", Value::from_tensor(ps.exp_avg));
-    entry->set("exp_avg_sq", Value::from_tensor(ps.exp_avg_sq));
+    entry->set("step", tensor_value(torch::tensor(static_cast<double>(ps.step), torch::kFloat32)));
+    entry->set("exp_avg", tensor_value(ps.exp_avg));
+    entry->set("exp_avg_sq", tensor_value(ps.exp_avg_sq));
     if (ps.max_exp_avg_sq.defined()) {
-      entry->set("max_exp_avg_sq", Value::from_tensor(ps.max_exp_avg_sq));
+      entry->set("max_exp_avg_sq", tensor_value(ps.max_exp_avg_sq));
     }
     state->entries.emplace_back(Value::integer(idx), entry);
   }
@@ -166,20 +164,6 @@ ValuePtr from_adam_state(const AdamState& adam) {
   root->set("state", state);
   root->set("param_groups", groups);
   return root;
-}
-
-// The key of a parameter in torch::optim::Optimizer::state(): a string of the TensorImpl address
-// in LibTorch 1.x (c10::guts::to_string), the address itself in later versions.
-template <typename Map>
-typename Map::key_type state_key(const torch::Tensor& param) {
-  using Key = typename Map::key_type;
-  if constexpr (std::is_same_v<Key, std::string>) {
-    std::ostringstream out;
-    out << param.unsafeGetTensorImpl();
-    return out.str();
-  } else {
-    return static_cast<Key>(param.unsafeGetTensorImpl());
-  }
 }
 
 }  // namespace
@@ -277,124 +261,9 @@ Status load_state_dict(torch::nn::Module& module, const StateDict& state,
   return Status::ok();
 }
 
-AdamState export_adam_state(const torch::optim::Adam& optimizer) {
-  AdamState out;
-  const auto& states = optimizer.state();
-  using Map = std::decay_t<decltype(states)>;
-  int64_t index = 0;
-  for (const auto& group : optimizer.param_groups()) {
-    const auto& options = static_cast<const torch::optim::AdamOptions&>(group.options());
-    AdamParamGroup pg;
-    pg.lr = options.lr();
-    pg.beta1 = std::get<0>(options.betas());
-    pg.beta2 = std::get<1>(options.betas());
-    pg.eps = options.eps();
-    pg.weight_decay = options.weight_decay();
-    pg.amsgrad = options.amsgrad();
-    for (const auto& param : group.params()) {
-      pg.params.push_back(index);
-      auto it = states.find(state_key<Map>(param));
-      if (it != states.end()) {
-        const auto& s = static_cast<const torch::optim::AdamParamState&>(*it->second);
-        AdamParamState ps;
-        ps.step = s.step();
-        ps.exp_avg = s.exp_avg().detach().clone();
-        ps.exp_avg_sq = s.exp_avg_sq().detach().clone();
-        if (s.max_exp_avg_sq().defined()) ps.max_exp_avg_sq = s.max_exp_avg_sq().detach().clone();
-        out.state[index] = std::move(ps);
-      }
-      ++index;
-    }
-    out.param_groups.push_back(std::move(pg));
-  }
-  return out;
-}
-
-Status import_adam_state(const AdamState& state, torch::optim::Adam& optimizer,
-                         const std::string& source) {
-  auto& groups = optimizer.param_groups();
-  if (groups.size() != state.param_groups.size()) {
-    return Status::error(source + ": optimizer has " + std::to_string(groups.size()) +
-                         " parameter groups, the file " +
-                         std::to_string(state.param_groups.size()));
-  }
-  // Index -> parameter, checking that the file's groups list the same number of parameters.
-  std::vector<torch::Tensor> params;
-  for (size_t g = 0; g < groups.size(); ++g) {
-    if (groups[g].params().size() != state.param_groups[g].params.size()) {
-      return Status::error(source + ": parameter group " + std::to_string(g) + " has " +
-                           std::to_string(groups[g].params().size()) +
-                           " parameters in the optimizer, " +
-                           std::to_string(state.param_groups[g].params.size()) + " in the file");
-    }
-    for (const auto& p : groups[g].params()) params.push_back(p);
-  }
-  std::vector<int64_t> file_index;  // file parameter index -> position
-  for (const auto& pg : state.param_groups) {
-    for (int64_t idx : pg.params) file_index.push_back(idx);
-  }
-  std::unordered_map<int64_t, size_t> position;
-  for (size_t pos = 0; pos < file_index.size(); ++pos) {
-    if (!position.emplace(file_index[pos], pos).second) {
-      return Status::error(source + ": parameter index " + std::to_string(file_index[pos]) +
-                           " listed twice");
-    }
-  }
-  for (const auto& [idx, ps] : state.state) {
-    auto it = position.find(idx);
-    if (it == position.end()) {
-      return Status::error(source + ": state for unknown parameter index " + std::to_string(idx));
-    }
-    const auto& param = params[it->second];
-    auto check = [&](const torch::Tensor& t, const char* name) -> Status {
-      if (t.defined() && t.sizes() != param.sizes()) {
-        return Status::error(source + ": state[" + std::to_string(idx) + "]." + name + " is " +
-                             shape_string(t.sizes()) + ", parameter is " +
-                             shape_string(param.sizes()));
-      }
-      return Status::ok();
-    };
-    JP_RETURN_IF_ERROR(check(ps.exp_avg, "exp_avg"));
-    JP_RETURN_IF_ERROR(check(ps.exp_avg_sq, "exp_avg_sq"));
-    JP_RETURN_IF_ERROR(check(ps.max_exp_avg_sq, "max_exp_avg_sq"));
-    if (!ps.exp_avg.defined() || !ps.exp_avg_sq.defined()) {
-      return Status::error(source + ": state[" + std::to_string(idx) + "] lacks exp_avg(_sq)");
-    }
-  }
-  // Everything checked: apply.
-  for (size_t g = 0; g < groups.size(); ++g) {
-    auto& options = static_cast<torch::optim::AdamOptions&>(groups[g].options());
-    const auto& pg = state.param_groups[g];
-    options.lr(pg.lr).betas({pg.beta1, pg.beta2}).eps(pg.eps).weight_decay(pg.weight_decay).amsgrad(
-        pg.amsgrad);
-  }
-  auto& states = optimizer.state();
-  using Map = std::decay_t<decltype(states)>;
-  for (const auto& param : params) states.erase(state_key<Map>(param));
-  for (const auto& [idx, ps] : state.state) {
-    const auto& param = params[position.at(idx)];
-    auto st = std::make_unique<torch::optim::AdamParamState>();
-    st->step(ps.step);
-    st->exp_avg(ps.exp_avg.detach().to(param.options()).clone());
-    st->exp_avg_sq(ps.exp_avg_sq.detach().to(param.options()).clone());
-    if (ps.max_exp_avg_sq.defined()) {
-      st->max_exp_avg_sq(ps.max_exp_avg_sq.detach().to(param.options()).clone());
-    } else if (state.param_groups.front().amsgrad) {
-      st->max_exp_avg_sq(torch::zeros_like(param));
-    }
-    states[state_key<Map>(param)] = std::move(st);
-  }
-  return Status::ok();
-}
-
-Status load_reference_checkpoint(const std::filesystem::path& path, torch::nn::Module& module,
-                                 torch::optim::Adam* optimizer) {
+Status load_reference_checkpoint(const std::filesystem::path& path, torch::nn::Module& module) {
   JP_ASSIGN_OR_RETURN(ReferenceCheckpoint checkpoint, read_reference_checkpoint(path));
-  JP_RETURN_IF_ERROR(load_state_dict(module, checkpoint.state_dict, path.string()));
-  if (optimizer != nullptr) {
-    JP_RETURN_IF_ERROR(import_adam_state(checkpoint.opt_state, *optimizer, path.string()));
-  }
-  return Status::ok();
+  return load_state_dict(module, checkpoint.state_dict, path.string());
 }
 
 Status save_reference_checkpoint(const std::filesystem::path& path,
@@ -472,4 +341,15 @@ Expected<TrainingCheckpoint> load_checkpoint(const std::filesystem::path& path) 
   return out;
 }
 
-}  // namespace jp::train
+Expected<StateDict> read_model_weights(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return Error(path.string() + ": no such file");
+  auto ours = load_checkpoint(path);
+  if (ours) return std::move(ours->model);
+  auto state = read_state_dict_file(path);
+  if (state) return state;
+  return Error(path.string() + ": neither a jointpred checkpoint (" + ours.error() +
+               ") nor a SIMPL / plain state dict (" + state.error() + ")");
+}
+
+}  // namespace jp::serialize

@@ -1,18 +1,18 @@
-// Unit tests of the torch.save reader/writer and the checkpoint API (no shared data needed).
+// Unit tests of the torch.save reader/writer, state dicts and the checkpoint records (no shared
+// data needed).
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include <fstream>
 #include <random>
 
-#include "jp/models/model_factory.h"
 #include "jp/models/simpl/simpl_model.h"
-#include "jp/train/checkpoint.h"
-#include "jp/train/checkpoint_archive.h"
-#include "jp/train/warm_start.h"
+#include "jp/serialize/checkpoint.h"
+#include "jp/serialize/format/torch_archive.h"
+#include "jp/serialize/tensor_value.h"
 #include "support/shared_dir.h"
 
-namespace jp::train {
+namespace jp::serialize {
 namespace {
 
 using pickle::Value;
@@ -50,9 +50,11 @@ bool same(const Value& a, const Value& b) {
         }
       }
       return true;
-    case Kind::kTensor:
-      return a.tensor.scalar_type() == b.tensor.scalar_type() &&
-             a.tensor.sizes() == b.tensor.sizes() && torch::equal(a.tensor, b.tensor);
+    case Kind::kTensor: {
+      const auto ta = to_tensor(a), tb = to_tensor(b);
+      return ta.scalar_type() == tb.scalar_type() && ta.sizes() == tb.sizes() &&
+             torch::equal(ta, tb);
+    }
     default: return false;
   }
 }
@@ -78,22 +80,22 @@ ValuePtr sample_tree() {
     root->set("tuple" + std::to_string(n), Value::tuple(items));
   }
   auto ordered = Value::dict(/*ordered=*/true);
-  ordered->set("b", Value::from_tensor(torch::arange(6, torch::kFloat32).view({2, 3})));
-  ordered->set("a", Value::from_tensor(torch::tensor(3.5, torch::kFloat64)));  // 0-d
+  ordered->set("b", tensor_value(torch::arange(6, torch::kFloat32).view({2, 3})));
+  ordered->set("a", tensor_value(torch::tensor(3.5, torch::kFloat64)));  // 0-d
   root->set("ordered", ordered);
   auto by_int = Value::dict();
   by_int->entries.emplace_back(Value::integer(7), Value::string("seven"));
   by_int->entries.emplace_back(Value::integer(-3), Value::list({Value::none()}));
   root->set("by_int", by_int);
   auto tensors = Value::list({});
-  tensors->items.push_back(Value::from_tensor(torch::randn({3, 4}).t()));  // non-contiguous
-  tensors->items.push_back(Value::from_tensor(torch::zeros({0, 5})));
-  tensors->items.push_back(Value::from_tensor(torch::tensor({1, -2, 3}, torch::kInt64)));
-  tensors->items.push_back(Value::from_tensor(torch::tensor({1, 0, 1}, torch::kBool)));
-  tensors->items.push_back(Value::from_tensor(torch::tensor({-7, 9}, torch::kInt16)));
-  tensors->items.push_back(Value::from_tensor(torch::randn({4}).to(torch::kFloat16)));
-  tensors->items.push_back(Value::from_tensor(torch::randn({2, 2}).to(torch::kBFloat16)));
-  tensors->items.push_back(Value::from_tensor(torch::tensor({250}, torch::kUInt8)));
+  tensors->items.push_back(tensor_value(torch::randn({3, 4}).t()));  // non-contiguous
+  tensors->items.push_back(tensor_value(torch::zeros({0, 5})));
+  tensors->items.push_back(tensor_value(torch::tensor({1, -2, 3}, torch::kInt64)));
+  tensors->items.push_back(tensor_value(torch::tensor({1, 0, 1}, torch::kBool)));
+  tensors->items.push_back(tensor_value(torch::tensor({-7, 9}, torch::kInt16)));
+  tensors->items.push_back(tensor_value(torch::randn({4}).to(torch::kFloat16)));
+  tensors->items.push_back(tensor_value(torch::randn({2, 2}).to(torch::kBFloat16)));
+  tensors->items.push_back(tensor_value(torch::tensor({250}, torch::kUInt8)));
   root->set("tensors", tensors);
   return root;
 }
@@ -112,18 +114,16 @@ TEST(TorchArchiveTest, RoundTripsEverySupportedValue) {
 TEST(TorchArchiveTest, CudaStorageLocationsAreReadOntoTheCpu) {
   auto root = Value::dict(/*ordered=*/true);
   const auto w = torch::randn({4, 3});
-  auto tensor = Value::from_tensor(w);
-  tensor->location = "cuda:0";
-  root->set("w", tensor);
+  root->set("w", tensor_value(w, "cuda:0"));
   const auto dir = jp::testing::make_temp_dir("jp-cuda-location");
   ASSERT_TRUE(write_torch_archive(dir / "gpu.pt", *root));
   auto back = read_torch_archive(dir / "gpu.pt");
   ASSERT_TRUE(back) << back.error();
   const Value* read = (*back)->find("w");
   ASSERT_NE(read, nullptr);
-  EXPECT_EQ(read->location, "cuda:0");
-  EXPECT_TRUE(read->tensor.device().is_cpu());
-  EXPECT_TRUE(torch::equal(read->tensor, w));
+  EXPECT_EQ(read->tensor.storage->location, "cuda:0");
+  EXPECT_TRUE(to_tensor(*read).device().is_cpu());
+  EXPECT_TRUE(torch::equal(to_tensor(*read), w));
   auto state = read_state_dict_file(dir / "gpu.pt");
   ASSERT_TRUE(state) << state.error();
   EXPECT_TRUE(torch::equal(state->at(0).second, w));
@@ -132,14 +132,14 @@ TEST(TorchArchiveTest, CudaStorageLocationsAreReadOntoTheCpu) {
 TEST(TorchArchiveTest, LibTorchReadsWhatWeWrite) {
   // An independent reader (LibTorch's torch::pickle_load) on our writer's output.
   auto root = Value::dict();
-  root->set("w", Value::from_tensor(torch::randn({5, 3})));
+  root->set("w", tensor_value(torch::randn({5, 3})));
   root->set("n", Value::integer(70000));
   root->set("s", Value::string("text"));
   root->set("f", Value::real(0.25));
   const auto bytes = torch_archive_bytes(*root);
   const std::vector<char> chars(bytes.begin(), bytes.end());
   const auto dict = torch::pickle_load(chars).toGenericDict();
-  EXPECT_TRUE(torch::equal(dict.at("w").toTensor(), root->find("w")->tensor));
+  EXPECT_TRUE(torch::equal(dict.at("w").toTensor(), to_tensor(*root->find("w"))));
   EXPECT_EQ(dict.at("n").toInt(), 70000);
   EXPECT_EQ(dict.at("s").toStringRef(), "text");
   EXPECT_EQ(dict.at("f").toDouble(), 0.25);
@@ -153,8 +153,8 @@ TEST(TorchArchiveTest, ReadsWhatLibTorchWrites) {
   const std::vector<uint8_t> bytes(chars.begin(), chars.end());
   auto back = read_torch_archive_bytes(bytes, "pickle_save");
   ASSERT_TRUE(back) << back.error();
-  EXPECT_TRUE(torch::equal((*back)->find("a")->tensor, dict.at("a")));
-  EXPECT_TRUE(torch::equal((*back)->find("b")->tensor, dict.at("b")));
+  EXPECT_TRUE(torch::equal(to_tensor(*(*back)->find("a")), dict.at("a")));
+  EXPECT_TRUE(torch::equal(to_tensor(*(*back)->find("b")), dict.at("b")));
 }
 
 // A pickle by hand: PROTO 2, then `body`, then STOP.
@@ -164,11 +164,14 @@ std::vector<uint8_t> raw_pickle(const std::string& body) {
 }
 
 Expected<ValuePtr> parse(const std::vector<uint8_t>& bytes) {
+  static const std::vector<uint8_t> zeros(1 << 16, 0);
   return pickle::unpickle(
       bytes,
-      [](const std::string& key, torch::ScalarType dtype, int64_t numel) -> Expected<torch::Tensor> {
+      [](const std::string& key, pickle::Dtype dtype,
+         int64_t numel) -> Expected<std::span<const uint8_t>> {
         if (key == "missing") return Error{"storage record 'data/missing' is missing"};
-        return torch::zeros({numel}, torch::TensorOptions().dtype(dtype));
+        return std::span<const uint8_t>(zeros).first(static_cast<size_t>(numel) *
+                                                     pickle::element_size(dtype));
       },
       "file.ckpt: data.pkl");
 }
@@ -214,7 +217,8 @@ std::string tensor_pickle(const std::string& key, int numel, int offset, int siz
 TEST(UnpicklerTest, ChecksTensorViewsAndStorages) {
   auto good = parse(raw_pickle(tensor_pickle("0", 6, 2, 4)));
   ASSERT_TRUE(good) << good.error();
-  EXPECT_EQ((*good)->tensor.sizes(), (std::vector<int64_t>{4}));
+  EXPECT_EQ((*good)->tensor.sizes, (std::vector<int64_t>{4}));
+  EXPECT_EQ(to_tensor(**good).sizes(), (std::vector<int64_t>{4}));
   auto too_big = parse(raw_pickle(tensor_pickle("0", 6, 3, 4)));
   ASSERT_FALSE(too_big);
   EXPECT_TRUE(contains(too_big.error(), "exceeds its storage")) << too_big.error();
@@ -314,154 +318,10 @@ TEST(StateDictTest, MismatchesAreNamedAndNothingIsCopied) {
   }
 }
 
-// Partial warm starts of the per-mode decoders from a SIMPL: every head's cls / reg MLPs are
-// copies of SIMPL's shared ones, the proj layers and anchors stay fresh, the rest loads by name.
-TEST(WarmStartTest, PerModeHeadsStartFromTheSharedDecoder) {
-  models::ModelSpec simpl_spec;
-  simpl_spec.simpl = models::SimplOptions().d_embed(16).n_scene_layer(1).n_scene_head(2)
-                         .num_modes(3).pred_steps(10).bezier_order(3);
-  torch::manual_seed(1);
-  auto simpl = models::make_model(simpl_spec);
-  const StateDict source = module_state_dict(*simpl);
-  const auto value = [&](const std::string& name) {
-    for (const auto& [n, t] : source) {
-      if (n == name) return t;
-    }
-    ADD_FAILURE() << "no " << name;
-    return torch::Tensor();
-  };
-  for (const auto decoder : {models::DecoderKind::kMultiMlp, models::DecoderKind::kAnchorTransformer}) {
-    SCOPED_TRACE(models::to_string(decoder));
-    models::ModelSpec spec = simpl_spec;
-    spec.decoder = decoder;
-    torch::manual_seed(2);
-    auto model = models::make_model(spec);
-    auto report = apply_warm_start(*model, source, /*partial=*/true, "simpl.ckpt");
-    ASSERT_TRUE(report) << report.error();
-    const std::string prefix =
-        decoder == models::DecoderKind::kMultiMlp ? "pred_net.heads." : "pred_net.multi_mlp.heads.";
-    int copies = 0;
-    for (const auto& [name, tensor] : module_state_dict(*model)) {
-      if (name.rfind(prefix, 0) == 0) {
-        const std::string rest = name.substr(name.find('.', prefix.size()) + 1);  // cls.0.weight
-        if (rest.rfind("cls.", 0) == 0 || rest.rfind("reg.", 0) == 0) {
-          EXPECT_TRUE(torch::equal(tensor, value("pred_net." + rest))) << name;
-          ++copies;
-        } else {
-          EXPECT_EQ(rest.rfind("proj.", 0), 0u) << name;  // fresh
-        }
-      } else if (name.rfind("pred_net.", 0) != 0) {
-        EXPECT_TRUE(torch::equal(tensor, value(name))) << name;  // the encoder, by name
-      }
-    }
-    EXPECT_GT(copies, 0);
-    EXPECT_EQ(report->replicated, copies);
-    EXPECT_NE(report->summary().find("per-mode heads copied from the shared decoder"),
-              std::string::npos) << report->summary();
-    // SIMPL's cls / reg were used; its multihead_proj was not.
-    for (const auto& ignored : report->ignored) {
-      EXPECT_EQ(ignored.find("pred_net.cls."), std::string::npos) << ignored;
-      EXPECT_EQ(ignored.find("pred_net.reg."), std::string::npos) << ignored;
-    }
-  }
-}
-
-double train_step(models::SimplModel& model, torch::optim::Adam& adam, uint64_t seed) {
-  torch::manual_seed(seed);
-  data::SceneBatch batch;
-  batch.actors = torch::randn({3, 14, 48});
-  batch.lanes = torch::randn({4, 10, 16});
-  batch.rpe = {torch::randn({5, 7, 7})};
-  batch.num_actors = {3};
-  batch.num_lanes = {4};
-  adam.zero_grad();
-  auto out = model->forward(batch);
-  auto loss = out.trajectories.pow(2).mean() + out.probs.max().mean();
-  loss.backward();
-  adam.step();
-  return loss.item<double>();
-}
-
-TEST(CheckpointTest, RoundTripRestoresModelOptimizerAndScheduleExactly) {
-  auto model = small_model(3);
-  model->train();
-  torch::optim::Adam adam(model->parameters(),
-                          torch::optim::AdamOptions(2e-3).betas({0.8, 0.99}).eps(1e-7));
-  train_step(model, adam, 10);
-  train_step(model, adam, 11);
-
-  TrainingCheckpoint ckpt;
-  ckpt.epoch = 7;
-  ckpt.config_text = "model: simpl\nlr: 2e-3\n";
-  ckpt.model = module_state_dict(*model);
-  ckpt.optimizer = export_adam_state(adam);
-  ckpt.lr_schedule = {"polyline", 6, {2e-3}};
-  ASSERT_EQ(ckpt.optimizer.state.size(), model->parameters().size());
-  EXPECT_EQ(ckpt.optimizer.state.at(0).step, 2);
-
-  const auto dir = jp::testing::make_temp_dir("jp-ckpt");
-  const auto path = dir / "epoch7.ckpt";
-  ASSERT_TRUE(save_checkpoint(path, ckpt));
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    EXPECT_EQ(entry.path().filename(), "epoch7.ckpt") << "temporary file left behind";
-  }
-  auto loaded = load_checkpoint(path);
-  ASSERT_TRUE(loaded) << loaded.error();
-  EXPECT_EQ(loaded->epoch, 7);
-  EXPECT_EQ(loaded->config_text, ckpt.config_text);
-  EXPECT_EQ(loaded->lr_schedule.name, "polyline");
-  EXPECT_EQ(loaded->lr_schedule.last_epoch, 6);
-  EXPECT_EQ(loaded->lr_schedule.last_lr, std::vector<double>{2e-3});
-  ASSERT_EQ(loaded->model.size(), ckpt.model.size());
-  for (size_t idx = 0; idx < ckpt.model.size(); ++idx) {
-    EXPECT_EQ(loaded->model[idx].first, ckpt.model[idx].first);
-    EXPECT_TRUE(torch::equal(loaded->model[idx].second, ckpt.model[idx].second));
-  }
-  ASSERT_EQ(loaded->optimizer.param_groups.size(), 1u);
-  EXPECT_EQ(loaded->optimizer.param_groups[0].lr, 2e-3);
-  EXPECT_EQ(loaded->optimizer.param_groups[0].beta1, 0.8);
-  EXPECT_EQ(loaded->optimizer.param_groups[0].eps, 1e-7);
-  for (const auto& [idx, ps] : ckpt.optimizer.state) {
-    const auto& back = loaded->optimizer.state.at(idx);
-    EXPECT_EQ(back.step, ps.step);
-    EXPECT_TRUE(torch::equal(back.exp_avg, ps.exp_avg));
-    EXPECT_TRUE(torch::equal(back.exp_avg_sq, ps.exp_avg_sq));
-  }
-
-  // Resume: a fresh model + optimizer restored from the file continue bit-identically.
-  auto resumed = small_model(99);
-  resumed->train();
-  torch::optim::Adam resumed_adam(resumed->parameters(), torch::optim::AdamOptions(1.0));
-  ASSERT_TRUE(load_state_dict(*resumed, loaded->model, path.string()));
-  ASSERT_TRUE(import_adam_state(loaded->optimizer, resumed_adam, path.string()));
-  const double loss_a = train_step(model, adam, 12);
-  const double loss_b = train_step(resumed, resumed_adam, 12);
-  EXPECT_EQ(loss_a, loss_b);
-  const auto pa = model->parameters();
-  const auto pb = resumed->parameters();
-  for (size_t idx = 0; idx < pa.size(); ++idx) EXPECT_TRUE(torch::equal(pa[idx], pb[idx])) << idx;
-}
-
-TEST(CheckpointTest, OptimizerStateShapeMismatchIsRejected) {
-  auto model = small_model(4);
-  torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
-  train_step(model, adam, 1);
-  auto state = export_adam_state(adam);
-  state.state.at(3).exp_avg = torch::zeros({1, 2, 3});
-  torch::optim::Adam other(model->parameters(), torch::optim::AdamOptions(1e-3));
-  const auto status = import_adam_state(state, other, "opt.ckpt");
-  ASSERT_FALSE(status);
-  EXPECT_TRUE(contains(status.message(), "opt.ckpt: state[3].exp_avg is [1, 2, 3]"))
-      << status.message();
-  state = export_adam_state(adam);
-  state.param_groups[0].params.pop_back();
-  EXPECT_FALSE(import_adam_state(state, other, "opt.ckpt"));
-}
-
 TEST(CheckpointTest, LoadRejectsForeignAndCorruptFiles) {
   const auto dir = jp::testing::make_temp_dir("jp-ckpt-bad");
   auto plain = Value::dict();
-  plain->set("w", Value::from_tensor(torch::zeros({2})));
+  plain->set("w", tensor_value(torch::zeros({2})));
   ASSERT_TRUE(write_torch_archive(dir / "plain.pt", *plain));
   auto foreign = load_checkpoint(dir / "plain.pt");
   ASSERT_FALSE(foreign);
@@ -488,4 +348,4 @@ TEST(CheckpointTest, LoadRejectsForeignAndCorruptFiles) {
 }
 
 }  // namespace
-}  // namespace jp::train
+}  // namespace jp::serialize
