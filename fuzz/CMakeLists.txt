@@ -12,3 +12,5 @@ function(jp_add_fuzzer name)
 endfunction()
 jp_add_fuzzer(fuzz_map SOURCES fuzz_map.cpp DEPS jp::av2)
 jp_add_fuzzer(fuzz_parquet SOURCES fuzz_parquet.cpp DEPS jp::io)
+# The checkpoint reader's torch-free layer (zip + pickle), linked without LibTorch.
+jp_add_fuzzer(fuzz_checkpoint SOURCES fuzz_checkpoint.cpp DEPS jp::serialize_format)

@@ -9,6 +9,7 @@
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/serialize/checkpoint.h"
 #include "jp/serialize/format/torch_archive.h"
+#include "jp/serialize/format/zip_archive.h"
 #include "jp/serialize/tensor_value.h"
 #include "support/shared_dir.h"
 
@@ -275,6 +276,109 @@ TEST(TorchArchiveTest, FileErrorsNameTheFile) {
   EXPECT_TRUE(contains(text.error(), "text.ckpt: not a zip archive")) << text.error();
   auto not_ckpt = read_reference_checkpoint(dir / "missing.ckpt");
   EXPECT_FALSE(not_ckpt);
+}
+
+// An archive whose data.pkl is `pickle_bytes`, written as torch.save lays it out.
+std::vector<uint8_t> archive_of(const std::string& pickle_bytes) {
+  const std::span<const uint8_t> pkl(reinterpret_cast<const uint8_t*>(pickle_bytes.data()),
+                                     pickle_bytes.size());
+  return write_zip("archive", {{"data.pkl", pkl}});
+}
+
+// Checkpoints are untrusted input: a pickle that calls os.system through GLOBAL + REDUCE (what
+// a malicious torch.save file does) is refused when the GLOBAL is read, naming the file and the
+// global, and nothing runs: the command would create a file.
+TEST(UntrustedCheckpointTest, GlobalsOutsideTheAllowListAreRefusedAndNothingRuns) {
+  const auto dir = jp::testing::make_temp_dir("jp-evil-ckpt");
+  const auto marker = dir / "pwned";
+  const std::string command = "touch " + marker.string();
+  std::string call = "cos\nsystem\nX"s;
+  for (int i = 0; i < 4; ++i) call += static_cast<char>((command.size() >> (8 * i)) & 0xff);
+  call += command + "\x85R";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"os.system", "\x80\x02"s + call + "."},
+      // The same call inside a state dict, behind a harmless prefix.
+      {"os.system", "\x80\x02}q\x00(X\x01\x00\x00\x00w"s + call + "u."},
+      {"builtins.eval", "\x80\x02" "cbuiltins\neval\nX\x04\x00\x00\x00" "1+1\x85R."s},
+      {"posix.system", "\x80\x02" "cposix\nsystem\nX\x02\x00\x00\x00ls\x85R."s},
+      {"torch.load", "\x80\x02" "ctorch\nload\n)R."s},
+  };
+  for (const auto& [global, body] : cases) {
+    const auto path = dir / "evil.ckpt";
+    const auto bytes = archive_of(body);
+    std::ofstream(path, std::ios::binary)
+        .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    for (const auto& error : {read_torch_archive(path).error(), load_checkpoint(path).error(),
+                              read_state_dict_file(path).error(), read_model_weights(path).error()}) {
+      EXPECT_TRUE(contains(error, path.string() + ": data.pkl: unsupported global '" + global +
+                                      "' (not in the allow-list; loading runs no code)"))
+          << error;
+    }
+  }
+  // Opcodes that build or call objects other than through the allow-listed GLOBALs.
+  for (const auto& [opcode, body] : std::vector<std::pair<std::string, std::string>>{
+           {"0x69", "\x80\x02" "(ios\nsystem\nX\x02\x00\x00\x00ls."s},                 // INST
+           {"0x93", "\x80\x02X\x02\x00\x00\x00osX\x06\x00\x00\x00system\x93."s},  // STACK_GLOBAL
+           {"0x81", "\x80\x02)\x81."s},                                                    // NEWOBJ
+           {"0x6f", "\x80\x02(o."s},                                                       // OBJ
+           {"0x82", "\x80\x02\x82\x01."s},                                                 // EXT1
+       }) {
+    auto result = read_torch_archive_bytes(archive_of(body), "evil.pt");
+    ASSERT_FALSE(result) << opcode;
+    EXPECT_TRUE(contains(result.error(), "evil.pt: data.pkl: unknown pickle opcode " + opcode))
+        << result.error();
+  }
+  EXPECT_FALSE(std::filesystem::exists(marker));
+}
+
+// Inputs the fuzzer (fuzz/fuzz_checkpoint.cpp) or its review found; each must be one error.
+TEST(UntrustedCheckpointTest, HostileStructuresAreErrors) {
+  // A list appended to itself (DUP, APPEND): a cycle would leak and recurse forever.
+  auto cycle = parse(raw_pickle("]2a"));
+  ASSERT_FALSE(cycle);
+  EXPECT_TRUE(contains(cycle.error(), "holds itself")) << cycle.error();
+  // A list put into a tuple, then modified through the memo: a cycle through the tuple.
+  auto indirect = parse(raw_pickle("]q\x00h\x00\x85" "0h\x00h\x00\x85" "a"s));
+  ASSERT_FALSE(indirect);
+  EXPECT_TRUE(contains(indirect.error(), "another container holds")) << indirect.error();
+  // Nesting deeper than the limit (the tree's destructor and readers recurse).
+  std::string deep;
+  for (int i = 0; i < 600; ++i) deep += "]";
+  for (int i = 0; i < 599; ++i) deep += "a";
+  auto too_deep = parse(raw_pickle(deep));
+  ASSERT_FALSE(too_deep);
+  EXPECT_TRUE(contains(too_deep.error(), "nesting deeper than 512")) << too_deep.error();
+  // A dict freed and a new one at the same address: its key index must not carry over.
+  auto reused = parse(raw_pickle("}X\x01\x00\x00\x00kK\x01s0}X\x01\x00\x00\x00kK\x02s"s));
+  ASSERT_TRUE(reused) << reused.error();
+  ASSERT_EQ((*reused)->entries.size(), 1u);
+  EXPECT_EQ((*reused)->find("k")->int_value, 2);
+  // Sizes and strides whose extent overflows int64 in the sum over dimensions.
+  std::string overflow = "ctorch._utils\n_rebuild_tensor_v2\n((X\x07\x00\x00\x00storage"s +
+                         "ctorch\nFloatStorage\nX\x01\x00\x00\x00" "0X\x03\x00\x00\x00" "cpuK\x06tQK\x00"s;
+  const std::string big = "\x8a\x08\x00\x00\x00\x00\x00\x00\x00\x20"s;  // 2^61
+  overflow += "(K\x05K\x05K\x05K\x05t(" + big + big + big + big + "t\x89" +
+              "ccollections\nOrderedDict\n)RtR";
+  auto extent = parse(raw_pickle(overflow));
+  ASSERT_FALSE(extent);
+  EXPECT_TRUE(contains(extent.error(), "overflows")) << extent.error();
+}
+
+// Our zip layer against LibTorch's PyTorchStreamReader (the reader torch.load uses) is covered by
+// LibTorchReadsWhatWeWrite; records must also be 64-byte aligned as PyTorchStreamWriter writes them.
+TEST(TorchArchiveTest, RecordsAreAlignedAndCrcChecked) {
+  const auto bytes = torch_archive_bytes(*sample_tree());
+  auto zip = ZipReader::open(bytes, "aligned.pt");
+  ASSERT_TRUE(zip) << zip.error();
+  for (const char* record : {"data.pkl", "data/0", "version"}) {
+    auto data = zip->get(record);
+    ASSERT_TRUE(data) << data.error();
+    EXPECT_EQ((data->data() - bytes.data()) % 64, 0) << record;
+  }
+  EXPECT_FALSE(zip->has("data/999"));
+  auto missing = zip->get("data/999");
+  ASSERT_FALSE(missing);
+  EXPECT_TRUE(contains(missing.error(), "aligned.pt: record 'data/999' not in the zip index"));
 }
 
 // A small model keeps the optimizer test fast.
