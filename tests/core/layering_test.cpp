@@ -2,9 +2,11 @@
 // stage and of stages below it only, and the torch-free stages include no LibTorch header. The
 // order is the pipeline's (docs/architecture.md §1):
 //   core < io < av2 < synth, scene < eval < joint, render < data < models, serialize < losses
-//   < train < predict < experiment < cli
-// Stages of the same rank (synth and scene, joint and render, models and serialize) do not
-// include each other. serialize/format/ (the checkpoint reader the fuzzer links) is torch-free.
+//   < train, predict < experiment < cli
+// Stages of the same rank (synth and scene, joint and render, models and serialize, train and
+// predict) do not include each other: inference never depends on the trainer. The CLI's
+// inference commands include no train/ header either (only train, demo and experiment do), and
+// serialize/format/ (the checkpoint reader the fuzzer links) is torch-free.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -24,8 +26,8 @@ const std::map<std::string, int>& ranks() {
   static const std::map<std::string, int> r = {
       {"core", 0},   {"io", 1},     {"av2", 2},   {"synth", 3},   {"scene", 3},
       {"eval", 4},   {"joint", 5},  {"render", 5}, {"data", 6},   {"models", 7},
-      {"serialize", 7}, {"losses", 8}, {"train", 9}, {"predict", 10}, {"experiment", 11},
-      {"cli", 12}};
+      {"serialize", 7}, {"losses", 8}, {"train", 9}, {"predict", 9}, {"experiment", 10},
+      {"cli", 11}};
   return r;
 }
 
@@ -33,6 +35,8 @@ const std::set<std::string> kTorchFree = {"core", "io", "av2", "synth", "scene",
                                           "render"};
 // Torch-free folders inside torch stages.
 const std::set<std::string> kTorchFreeFolders = {"serialize/format"};
+// The CLI commands that train (cli/commands/<name>.cpp); the others are inference commands.
+const std::set<std::string> kTrainingCommands = {"train.cpp", "demo.cpp", "experiment.cpp"};
 
 struct Violation {
   std::string where;
@@ -65,6 +69,11 @@ std::vector<Violation> scan(const fs::path& src) {
         if (std::regex_search(line, m, project_include)) {
           const std::string target = m[1];
           if (target == stage) continue;
+          if (stage == "cli" && target == "train" && folder == "cli/commands" &&
+              !kTrainingCommands.count(entry.path().filename().string())) {
+            out.push_back({where, "the inference command " + entry.path().filename().string() +
+                                      " includes train"});
+          }
           const auto target_rank = ranks().find(target);
           if (target_rank == ranks().end()) {
             out.push_back({where, "includes unknown stage '" + target + "'"});
@@ -101,14 +110,21 @@ TEST(Layering, TheScanFindsUpwardAndTorchIncludes) {
   std::ofstream(root / "serialize" / "d.cpp") << "#include <torch/types.h>\n";
   std::ofstream(root / "serialize" / "format" / "e.cpp") << "#include <c10/core/ScalarType.h>\n";
   std::ofstream(root / "serialize" / "f.cpp") << "#include \"jp/models/model_config.h\"\n";
+  fs::create_directories(root / "predict");
+  fs::create_directories(root / "cli" / "commands");
+  std::ofstream(root / "predict" / "g.cpp") << "#include \"jp/train/train_config.h\"\n";
+  std::ofstream(root / "cli" / "commands" / "eval.cpp") << "#include \"jp/train/checkpoint.h\"\n";
+  std::ofstream(root / "cli" / "commands" / "train.cpp") << "#include \"jp/train/trainer.h\"\n";
   const auto violations = scan(root);
-  ASSERT_EQ(violations.size(), 4u);
+  ASSERT_EQ(violations.size(), 6u);
   std::set<std::string> whats;
   for (const auto& v : violations) whats.insert(v.what);
   EXPECT_TRUE(whats.count("io includes av2, which is not below it"));
   EXPECT_TRUE(whats.count("eval is torch-free but includes a LibTorch header"));
   EXPECT_TRUE(whats.count("serialize/format is torch-free but includes a LibTorch header"));
   EXPECT_TRUE(whats.count("serialize includes models, which is not below it"));
+  EXPECT_TRUE(whats.count("predict includes train, which is not below it"));
+  EXPECT_TRUE(whats.count("the inference command eval.cpp includes train"));
 }
 
 }  // namespace
