@@ -18,7 +18,7 @@ if(JP_WITH_TORCH)
   jp_add_bench(bench_scene SOURCES bench_scene.cpp DEPS jp::data)
 endif()
 if(JP_WITH_TORCH)
-  jp_add_bench(bench_models SOURCES bench_models.cpp DEPS jp::models jp::train jp::data)
+  jp_add_bench(bench_models SOURCES bench_models.cpp DEPS jp::models jp::serialize jp::train jp::data)
   jp_add_bench(bench_blas SOURCES bench_blas.cpp DEPS jp::models)
   jp_add_bench(bench_joint_models SOURCES bench_joint_models.cpp
                DEPS jp::train jp::models jp::losses jp::joint jp::eval jp::data)

@@ -1,32 +1,18 @@
 #include "jp/train/adam_step.h"
 
+#include "jp/train/optimizer_state.h"
+
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/csrc/autograd/variable.h>
 
 #include <cmath>
 #include <memory>
-#include <sstream>
-#include <string>
 #include <type_traits>
 
 namespace jp::train {
 
 namespace {
-
-// The key of a parameter in Optimizer::state(): the TensorImpl address as a string in LibTorch
-// 1.x, the address itself later.
-template <typename Map>
-typename Map::key_type state_key(const torch::Tensor& param) {
-  using Key = typename Map::key_type;
-  if constexpr (std::is_same_v<Key, std::string>) {
-    std::ostringstream out;
-    out << param.unsafeGetTensorImpl();
-    return out.str();
-  } else {
-    return static_cast<Key>(param.unsafeGetTensorImpl());
-  }
-}
 
 // The update of elements [0, n), vectorised by the compiler in each clone (the file is compiled
 // with -fno-math-errno: v >= 0, so the square root never sets errno).
@@ -70,7 +56,7 @@ void adam_step(torch::optim::Adam& optimizer) {
     const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
     for (auto& p : group.params()) {
       if (!p.grad().defined()) continue;
-      auto key = state_key<Map>(p);
+      auto key = optimizer_state_key<Map>(p);
       auto it = states.find(key);
       if (it == states.end()) {
         auto fresh = std::make_unique<torch::optim::AdamParamState>();
