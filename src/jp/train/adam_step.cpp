@@ -1,7 +1,5 @@
 #include "jp/train/adam_step.h"
 
-#include "jp/train/optimizer_state.h"
-
 #include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/csrc/autograd/variable.h>
@@ -9,6 +7,8 @@
 #include <cmath>
 #include <memory>
 #include <type_traits>
+
+#include "jp/train/optimizer_state.h"
 
 namespace jp::train {
 
