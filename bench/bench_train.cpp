@@ -26,6 +26,7 @@
 #include <chrono>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -97,8 +98,8 @@ void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
 // and reports the time split forward (with the loss) / backward / Adam, ms per step.
 void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na,
-                     int64_t nl) {
-  jp::models::set_num_threads(1);
+                     int64_t nl, int threads = 1) {
+  jp::models::set_num_threads(threads);
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
   model->train();
@@ -208,70 +209,108 @@ BENCHMARK(BM_TrainFromCache)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-// BM_TrainStepPath/<path>/<N_a>/<N_l>: the same step with the SFT layers on path 0 (reference:
-// the reference's own [N, N, 3D] maths, in process), 1 (factorized: the same maths as ATen ops
-// under autograd) or 2 (fused: the pair chain as one autograd function, the trainer's default), and
-// BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
+// BM_TrainStepPath/<path>/<N_a>/<N_l>/<threads>: the same step with the SFT layers on path 0
+// (reference: the reference's own [N, N, 3D] maths, in process, and torch's Adam::step), 1
+// (factorized: the same maths as ATen ops under autograd) or 2 (fused: the pair chain as one
+// autograd function, the trainer's default), at 1 or 2 threads, and BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
 // the training issue (training step / reference step, training step / inference forward).
 void BM_TrainStepPath(benchmark::State& state) {
   const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
                     : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
                                           : jp::models::FusionPath::kFused;
-  run_train_steps(state, path, state.range(1), state.range(2));
+  run_train_steps(state, path, state.range(1), state.range(2),
+                  static_cast<int>(state.range(3)));
+  jp::models::set_num_threads(1);
   state.SetLabel(jp::models::to_string(path));
 }
 BENCHMARK(BM_TrainStepPath)
-    ->ArgsProduct({{0, 1, 2}, {16}, {64}})
-    ->ArgsProduct({{0, 1, 2}, {32}, {128}})
-    ->ArgsProduct({{0, 1, 2}, {64}, {256}})
+    ->ArgsProduct({{0, 1, 2}, {16}, {64}, {1}})
+    ->ArgsProduct({{0, 1, 2}, {32}, {128}, {1}})
+    ->ArgsProduct({{0, 1, 2}, {64}, {256}, {1}})
+    ->Args({2, 16, 64, 2})
+    ->Args({2, 64, 256, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-// BM_TrainStepReal/<path>: the golden learning curve's step, on the shared real scenes: one
-// full batch of the four curve scenes (08a8b0c9, 0a0a2bb7, 194e339a, 24520ce8; 15-20 actors and
-// 58-75 lanes each), eval mode (no dropout), SIMPL loss, backward, Adam, with the SFT layers on
-// path 0 (reference, in process), 1 (factorized) or 2 (fused, the trainer's default). Counter
-// python_ms: the median `seconds` of the reference's own Python step on that batch
-// (golden/training/reference_curve_4dev.jsonl, another run on this machine class).
-void BM_TrainStepReal(benchmark::State& state) {
-  static const jp::bench::SharedScenes shared = jp::bench::load_shared_scenes("jp-bench-real");
-  if (!shared.error.empty()) {
-    state.SkipWithError(("shared scenes: " + shared.error + " (set JP_SHARED_DIR)").c_str());
-    return;
-  }
-  auto dataset = jp::data::SceneDataset::open(shared.cache_dir, {});
-  if (!dataset) {
-    state.SkipWithError(dataset.error().c_str());
-    return;
-  }
-  std::vector<int64_t> indices;
-  for (const char* prefix : {"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}) {
-    for (size_t i = 0; i < shared.scenarios.size(); ++i) {
-      if (shared.scenarios[i].scenario.scenario_id.rfind(prefix, 0) == 0) {
-        indices.push_back(static_cast<int64_t>(i));
+// BM_TrainStepReal/<path>/<threads>: the golden learning curve's step, on the shared real scenes:
+// one full batch of the four curve scenes (08a8b0c9, 0a0a2bb7, 194e339a, 24520ce8; 15-20 actors
+// and 58-75 lanes each), eval mode (no dropout), SIMPL loss, backward, Adam, with the SFT layers
+// on path 0 (reference, in process, torch's Adam::step), 1 (factorized) or 2 (fused, the
+// trainer's default), at 1 or 2 threads. Counter python_ms: the median `seconds` of the
+// reference's own Python step on that batch (golden/training/reference_curve_4dev.jsonl, another
+// run on this machine class). BM_ForwardReal: the fused inference forward of the same batch.
+struct RealBatch {
+  std::optional<jp::data::CollatedBatch> batch;
+  std::string error;
+};
+
+const RealBatch& real_batch() {
+  static const RealBatch real = [] {
+    RealBatch out;
+    static const jp::bench::SharedScenes shared =
+        jp::bench::load_shared_scenes("jp-bench-real");
+    if (!shared.error.empty()) {
+      out.error = "shared scenes: " + shared.error + " (set JP_SHARED_DIR)";
+      return out;
+    }
+    auto dataset = jp::data::SceneDataset::open(shared.cache_dir, {});
+    if (!dataset) {
+      out.error = dataset.error();
+      return out;
+    }
+    std::vector<int64_t> indices;
+    for (const char* prefix : {"08a8b0c9", "0a0a2bb7", "194e339a", "24520ce8"}) {
+      for (size_t i = 0; i < shared.scenarios.size(); ++i) {
+        if (shared.scenarios[i].scenario.scenario_id.rfind(prefix, 0) == 0) {
+          indices.push_back(static_cast<int64_t>(i));
+        }
       }
     }
+    if (indices.size() != 4) {
+      out.error = "the four curve scenes are not all in the shared data";
+      return out;
+    }
+    auto batch = dataset->collate_with_targets(indices);
+    if (!batch) {
+      out.error = batch.error();
+      return out;
+    }
+    out.batch = std::move(batch).value();
+    return out;
+  }();
+  return real;
+}
+
+double python_step_ms() {
+  std::vector<double> python;
+  std::ifstream curve(jp::bench::shared_root() / "golden" / "training" /
+                      "reference_curve_4dev.jsonl");
+  for (std::string line; std::getline(curve, line);) {
+    const auto key = line.find("\"seconds\": ");
+    if (key != std::string::npos) python.push_back(std::stod(line.substr(key + 11)));
   }
-  if (indices.size() != 4) {
-    state.SkipWithError("the four curve scenes are not all in the shared data");
-    return;
-  }
-  auto batch = dataset->collate_with_targets(indices);
-  if (!batch) {
-    state.SkipWithError(batch.error().c_str());
+  if (python.empty()) return -1;
+  std::sort(python.begin(), python.end());
+  return 1e3 * python[python.size() / 2];
+}
+
+void BM_TrainStepReal(benchmark::State& state) {
+  const auto& real = real_batch();
+  if (!real.batch) {
+    state.SkipWithError(real.error.c_str());
     return;
   }
   const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
                     : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
                                           : jp::models::FusionPath::kFused;
-  jp::models::set_num_threads(1);
+  jp::models::set_num_threads(static_cast<int>(state.range(1)));
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
   model->eval();
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
-  const auto inputs = batch->inputs.to(jp::bench::device());
-  const auto targets = batch->targets.to(jp::bench::device());
+  const auto inputs = real.batch->inputs.to(jp::bench::device());
+  const auto targets = real.batch->targets.to(jp::bench::device());
   for (auto _ : state) {
     const auto out = model->forward(inputs);
     const auto terms = jp::losses::simpl_loss(out, targets);
@@ -281,20 +320,38 @@ void BM_TrainStepReal(benchmark::State& state) {
     benchmark::DoNotOptimize(terms.loss.item<float>());
     jp::bench::sync();
   }
-  std::vector<double> python;
-  std::ifstream curve(jp::bench::shared_root() / "golden" / "training" /
-                      "reference_curve_4dev.jsonl");
-  for (std::string line; std::getline(curve, line);) {
-    const auto key = line.find("\"seconds\": ");
-    if (key != std::string::npos) python.push_back(std::stod(line.substr(key + 11)));
-  }
-  if (!python.empty()) {
-    std::sort(python.begin(), python.end());
-    state.counters["python_ms"] = 1e3 * python[python.size() / 2];
-  }
+  jp::models::set_num_threads(1);
+  if (const double python = python_step_ms(); python > 0) state.counters["python_ms"] = python;
   state.SetLabel(jp::models::to_string(path));
 }
-BENCHMARK(BM_TrainStepReal)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TrainStepReal)
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({2, 1})
+    ->Args({2, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_ForwardReal(benchmark::State& state) {
+  const auto& real = real_batch();
+  if (!real.batch) {
+    state.SkipWithError(real.error.c_str());
+    return;
+  }
+  jp::models::set_num_threads(1);
+  torch::manual_seed(0);
+  jp::models::SimplModel model;
+  model->eval();
+  model->to(jp::bench::device());
+  const auto inputs = real.batch->inputs.to(jp::bench::device());
+  c10::InferenceMode inference;
+  for (auto _ : state) {
+    const auto out = model->forward(inputs);
+    benchmark::DoNotOptimize(out.trajectories.data_ptr<float>());
+    jp::bench::sync();
+  }
+}
+BENCHMARK(BM_ForwardReal)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // BM_AdamStep/<impl>: the optimizer step alone over the full SIMPL's 2.65 M parameters with random
 // gradients: impl 0 torch::optim::Adam::step(), 1 train::adam_step (one pass per parameter).

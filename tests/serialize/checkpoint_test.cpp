@@ -453,3 +453,15 @@ TEST(CheckpointTest, LoadRejectsForeignAndCorruptFiles) {
 
 }  // namespace
 }  // namespace jp::serialize
+
+namespace jp::serialize {
+namespace {
+
+TEST(ZipArchive, Crc32IsTheZipChecksum) {
+  const std::string check = "123456789";  // the CRC-32 check value of the zip polynomial
+  EXPECT_EQ(crc32({reinterpret_cast<const uint8_t*>(check.data()), check.size()}), 0xCBF43926u);
+  EXPECT_EQ(crc32({}), 0u);
+}
+
+}  // namespace
+}  // namespace jp::serialize

@@ -3,7 +3,8 @@
 # LibTorch. serialize: tensors, state dicts and the checkpoint records on top of it.
 jp_add_library(serialize_format
   SOURCES format/zip_archive.cpp format/pickle.cpp format/torch_archive.cpp
-  PUBLIC_DEPS jp::core)
+  PUBLIC_DEPS jp::core
+  PRIVATE_DEPS ZLIB::ZLIB)
 if(JP_WITH_TORCH)
   jp_add_library(serialize
     SOURCES tensor_value.cpp checkpoint.cpp file_digest.cpp

@@ -1,6 +1,8 @@
 #include "jp/serialize/format/zip_archive.h"
 
-#include <array>
+#include <zlib.h>
+
+#include <algorithm>
 
 #include "jp/core/check.h"
 
@@ -33,18 +35,14 @@ void put(std::vector<uint8_t>& out, uint64_t v, int n) {
 }  // namespace
 
 uint32_t crc32(std::span<const uint8_t> data) {
-  static const auto table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t n = 0; n < 256; ++n) {
-      uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (const uint8_t byte : data) c = table[(c ^ byte) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
+  // zlib's CRC-32 (the zip polynomial), in chunks that fit its uInt length.
+  uLong c = ::crc32(0L, Z_NULL, 0);
+  for (size_t pos = 0; pos < data.size();) {
+    const size_t n = std::min<size_t>(data.size() - pos, 1u << 30);
+    c = ::crc32(c, data.data() + pos, static_cast<uInt>(n));
+    pos += n;
+  }
+  return static_cast<uint32_t>(c);
 }
 
 Expected<ZipReader> ZipReader::open(std::span<const uint8_t> b, const std::string& name) {
