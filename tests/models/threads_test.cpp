@@ -26,15 +26,21 @@ TEST(ThreadsTest, DetectsTheBlasThatServesSgemm) {
   EXPECT_EQ(warn_if_reference_blas(), info.backend == BlasBackend::kReference);
 }
 
+// torch's pool gets the threads, OpenBLAS's stays at one (its spinning workers next to torch's
+// made two threads slower than one).
 TEST(ThreadsTest, SetNumThreadsSetsTorchAndOpenBlas) {
   const BlasInfo info = detect_blas();
   using GetFn = int (*)();
   auto get = reinterpret_cast<GetFn>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));
+  if (info.backend == BlasBackend::kOpenBlas && get != nullptr) {
+    ASSERT_TRUE(set_blas_num_threads(2));
+    EXPECT_EQ(get(), 2);
+  }
   models::set_num_threads(2);
   EXPECT_EQ(at::get_num_threads(), 2);
   EXPECT_EQ(at::get_num_interop_threads(), 1);
   if (info.backend == BlasBackend::kOpenBlas && get != nullptr) {
-    EXPECT_EQ(get(), 2);
+    EXPECT_EQ(get(), 1);
   }
   models::set_num_threads(1);
   EXPECT_EQ(at::get_num_threads(), 1);

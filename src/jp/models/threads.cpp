@@ -48,7 +48,12 @@ void set_num_threads(int threads) {
     }
   });
   at::set_num_threads(threads);
-  set_blas_num_threads(threads);
+  // OpenBLAS always single-threaded: the parallel work runs on torch's pool (our kernels tile
+  // over it, ATen splits its loops), and OpenBLAS's own workers, spinning at their barriers next
+  // to torch's spinning OpenMP threads, made two threads several times slower than one
+  // (BENCHMARKS.md, "Training: the fused training path": a real training batch 1660 ms at two
+  // threads with both pools at 2, 383 ms with OpenBLAS at 1, 416 ms at one thread).
+  set_blas_num_threads(1);
   warn_if_reference_blas();
   static std::once_flag prime_once;
   std::call_once(prime_once, prime_blas);
