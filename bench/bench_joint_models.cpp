@@ -29,6 +29,7 @@
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
 #include "bench_device.h"
+#include "random_targets.h"
 
 namespace {
 
@@ -135,16 +136,7 @@ void BM_PaperModelFit(benchmark::State& state) {
 
 jp::data::SceneTargets random_targets(int64_t na) {
   torch::manual_seed(na);
-  jp::data::SceneTargets t;
-  t.pos_fut = torch::cumsum(torch::randn({na, 60, 2}) * 0.3 + 1.0, 1);
-  t.ang_fut = torch::nn::functional::normalize(
-      torch::randn({na, 60, 2}), torch::nn::functional::NormalizeFuncOptions().dim(-1));
-  t.vel_fut = torch::randn({na, 60, 2});
-  t.has_fut = torch::ones({na, 60}, torch::kBool);
-  t.train_mask = torch::ones({na}, torch::kBool);
-  t.yaw_loss_mask = torch::ones({na}, torch::kBool);
-  t.num_actors = {na};
-  return t.to(jp::bench::device());
+  return jp::bench::random_targets(na);
 }
 
 void BM_PaperModelTrain(benchmark::State& state) {

@@ -38,6 +38,7 @@
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
 #include "bench_device.h"
+#include "random_targets.h"
 #include "shared_scenes.h"
 
 namespace {
@@ -53,19 +54,6 @@ jp::data::SceneBatch random_scene(int64_t na, int64_t nl) {
   batch.num_actors = {na};
   batch.num_lanes = {nl};
   return batch.to(jp::bench::device());
-}
-
-jp::data::SceneTargets random_targets(int64_t na) {
-  jp::data::SceneTargets t;
-  t.pos_fut = torch::cumsum(torch::randn({na, 60, 2}) * 0.3 + 1.0, 1);
-  t.ang_fut = torch::nn::functional::normalize(torch::randn({na, 60, 2}),
-                                               torch::nn::functional::NormalizeFuncOptions().dim(-1));
-  t.vel_fut = torch::randn({na, 60, 2});
-  t.has_fut = torch::ones({na, 60}, torch::kBool);
-  t.train_mask = torch::ones({na}, torch::kBool);
-  t.yaw_loss_mask = torch::ones({na}, torch::kBool);
-  t.num_actors = {na};
-  return t.to(jp::bench::device());
 }
 
 // Resident memory in MB from /proc/self/status ("VmRSS" now, "VmHWM" the peak since the last
@@ -106,7 +94,7 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
   const auto batch = random_scene(na, nl);
-  const auto targets = random_targets(na);
+  const auto targets = jp::bench::random_targets(na);
   using Clock = std::chrono::steady_clock;
   double forward_s = 0, backward_s = 0, adam_s = 0;
   const double rss_before = reset_peak_rss();

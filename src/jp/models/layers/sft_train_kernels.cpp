@@ -40,6 +40,51 @@ JP_INLINE void norm_backward(const float* g, const float* xhat, float rstd, floa
   }
 }
 
+// out = relu(gamma * xhat + beta) for one row.
+JP_INLINE void affine_relu(const float* xh, const float* gamma, const float* beta, float* out,
+                           int nv) {
+  for (int k = 0; k < nv; ++k) {
+    store(out + k * kLanes,
+          relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
+  }
+}
+
+// xh holds a row x: replaces it by its LayerNorm-normalised row, writes out = relu(gamma * xhat +
+// beta) and returns 1 / std.
+JP_INLINE float normalise_relu(float* xh, const float* gamma, const float* beta, float* out, int nv,
+                               float inv_dim, float eps) {
+  float mean = 0, sd = 0;
+  moments(xh, nv, inv_dim, eps, &mean, &sd);
+  centre_scale(xh, mean, sd, xh, nv);
+  affine_relu(xh, gamma, beta, out, nv);
+  return sd;
+}
+
+// Backward of y = relu(gamma * xhat + beta), xhat = LN-normalised x, for one row from the output
+// gradient dv (+ extra when not null): the ReLU-masked gradient's sums into acc_gamma and
+// acc_beta, and dx = the gradient of x (dx may be dv).
+JP_INLINE void relu_norm_backward(const float* dv, const float* extra, const float* xh, float rstd,
+                                  const float* gamma, const float* beta, float* dx,
+                                  float* acc_gamma, float* acc_beta, int nv, float inv_dim) {
+  for (int k = 0; k < nv; ++k) {
+    const Vec x = load(xh + k * kLanes);
+    const Vec gam = load(gamma + k * kLanes);
+    Vec d = load(dv + k * kLanes);
+    if (extra != nullptr) d += load(extra + k * kLanes);
+    const Vec dy = x * gam + load(beta + k * kLanes) > 0.f ? d : Vec{};
+    store(acc_gamma + k * kLanes, load(acc_gamma + k * kLanes) + dy * x);
+    store(acc_beta + k * kLanes, load(acc_beta + k * kLanes) + dy);
+    store(dx + k * kLanes, dy * gam);
+  }
+  norm_backward(dx, xh, rstd, inv_dim, dx, nv);
+}
+
+// Adds the row v to acc.
+JP_INLINE void add_row(float* acc, const float* v, int nv) {
+  for (int k = 0; k < nv; ++k)
+    store(acc + k * kLanes, load(acc + k * kLanes) + load(v + k * kLanes));
+}
+
 // Softmax over senders of the head scores w[i * 8 + h] (one vector per sender), in place.
 JP_INLINE void softmax_senders(float* w, int64_t senders) {
   Vec m = load(w);
@@ -181,15 +226,7 @@ void sft_memory_forward(const float* pre, const float* recv, const float* send, 
         store(xh + k * kLanes,
               load(p + k * kLanes) + load(rv + k * kLanes) + load(sv + k * kLanes));
       }
-      float mean = 0, sd = 0;
-      moments(xh, nv, inv_dim, eps, &mean, &sd);
-      rstd[t] = sd;
-      centre_scale(xh, mean, sd, xh, nv);
-      float* m = mem + t * dim;
-      for (int k = 0; k < nv; ++k) {
-        store(m + k * kLanes,
-              relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
-      }
+      rstd[t] = normalise_relu(xh, gamma, beta, mem + t * dim, nv, inv_dim, eps);
     }
   }
 }
@@ -199,14 +236,7 @@ void sft_memory_recompute(const float* xhat, const float* gamma, const float* be
                           int64_t pairs, int64_t dim) {
   check_rows(dim, pairs);
   const int nv = static_cast<int>(dim / kLanes);
-  for (int64_t t = 0; t < pairs; ++t) {
-    const float* xh = xhat + t * dim;
-    float* m = mem + t * dim;
-    for (int k = 0; k < nv; ++k) {
-      store(m + k * kLanes,
-            relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
-    }
-  }
+  for (int64_t t = 0; t < pairs; ++t) affine_relu(xhat + t * dim, gamma, beta, mem + t * dim, nv);
 }
 
 JP_KERNEL_CLONES
@@ -275,19 +305,9 @@ void sft_edge_backward(const float* d_out, const float* edge, const float* xhat_
     }
     norm_backward(de, xhat_e, sd, inv_dim, de, nv);
     // Through the ReLU into LN_g.
-    for (int k = 0; k < nv; ++k) {
-      const Vec x = load(xg + k * kLanes);
-      const Vec gam = load(g_gamma + k * kLanes);
-      const Vec y = x * gam + load(g_beta + k * kLanes);
-      const Vec dh = y > 0.f ? load(de + k * kLanes) : Vec{};
-      store(acc_g_gamma + k * kLanes, load(acc_g_gamma + k * kLanes) + dh * x);
-      store(acc_g_beta + k * kLanes, load(acc_g_beta + k * kLanes) + dh);
-      store(dg + k * kLanes, dh * gam);
-    }
-    norm_backward(dg, xg, rstd_g[t], inv_dim, dg, nv);
-    for (int k = 0; k < nv; ++k) {
-      store(acc_bias + k * kLanes, load(acc_bias + k * kLanes) + load(dg + k * kLanes));
-    }
+    relu_norm_backward(de, nullptr, xg, rstd_g[t], g_gamma, g_beta, dg, acc_g_gamma, acc_g_beta, nv,
+                       inv_dim);
+    add_row(acc_bias, dg, nv);
   }
 }
 
@@ -307,23 +327,9 @@ void sft_memory_backward(const float* d_mem, const float* d_extra, int64_t extra
       const float* dm = d_mem + t * dim;
       const float* dx = (d_extra != nullptr && t < extra_pairs) ? d_extra + t * dim : nullptr;
       float* dp = d_pre + t * dim;
-      for (int k = 0; k < nv; ++k) {
-        const Vec x = load(xh + k * kLanes);
-        const Vec gam = load(gamma + k * kLanes);
-        Vec dv = load(dm + k * kLanes);
-        if (dx != nullptr) dv += load(dx + k * kLanes);
-        const Vec dy = x * gam + load(beta + k * kLanes) > 0.f ? dv : Vec{};
-        store(acc_gamma + k * kLanes, load(acc_gamma + k * kLanes) + dy * x);
-        store(acc_beta + k * kLanes, load(acc_beta + k * kLanes) + dy);
-        store(dp + k * kLanes, dy * gam);
-      }
-      norm_backward(dp, xh, rstd[t], inv_dim, dp, nv);
-      float* ds = d_send + i * dim;
-      for (int k = 0; k < nv; ++k) {
-        const Vec v = load(dp + k * kLanes);
-        store(dr + k * kLanes, load(dr + k * kLanes) + v);
-        store(ds + k * kLanes, load(ds + k * kLanes) + v);
-      }
+      relu_norm_backward(dm, dx, xh, rstd[t], gamma, beta, dp, acc_gamma, acc_beta, nv, inv_dim);
+      add_row(dr, dp, nv);
+      add_row(d_send + i * dim, dp, nv);
     }
   }
 }
@@ -345,15 +351,7 @@ void sft_rpe_embed_forward(const float* rpe, const float* weight_t, const float*
       }
       store(xh + k * kLanes, x);
     }
-    float mean = 0, sd = 0;
-    moments(xh, nv, inv_dim, eps, &mean, &sd);
-    rstd[t] = sd;
-    centre_scale(xh, mean, sd, xh, nv);
-    float* out = e + t * dim;
-    for (int k = 0; k < nv; ++k) {
-      store(out + k * kLanes,
-            relu(load(xh + k * kLanes) * load(gamma + k * kLanes) + load(beta + k * kLanes)));
-    }
+    rstd[t] = normalise_relu(xh, gamma, beta, e + t * dim, nv, inv_dim, eps);
   }
 }
 
@@ -368,18 +366,8 @@ void sft_rpe_embed_backward(const float* d_e, const float* xhat, const float* rs
     const float* xh = xhat + t * dim;
     const float* de = d_e + t * dim;
     float* dx = d_x + t * dim;
-    for (int k = 0; k < nv; ++k) {
-      const Vec x = load(xh + k * kLanes);
-      const Vec gam = load(gamma + k * kLanes);
-      const Vec dy = x * gam + load(beta + k * kLanes) > 0.f ? load(de + k * kLanes) : Vec{};
-      store(acc_gamma + k * kLanes, load(acc_gamma + k * kLanes) + dy * x);
-      store(acc_beta + k * kLanes, load(acc_beta + k * kLanes) + dy);
-      store(dx + k * kLanes, dy * gam);
-    }
-    norm_backward(dx, xh, rstd[t], inv_dim, dx, nv);
-    for (int k = 0; k < nv; ++k) {
-      store(acc_bias + k * kLanes, load(acc_bias + k * kLanes) + load(dx + k * kLanes));
-    }
+    relu_norm_backward(de, nullptr, xh, rstd[t], gamma, beta, dx, acc_gamma, acc_beta, nv, inv_dim);
+    add_row(acc_bias, dx, nv);
   }
 }
 
