@@ -200,8 +200,9 @@ BENCHMARK(BM_TrainFromCache)
 // BM_TrainStepPath/<path>/<N_a>/<N_l>/<threads>: the same step with the SFT layers on path 0
 // (reference: the reference's own [N, N, 3D] maths, in process, and torch's Adam::step), 1
 // (factorized: the same maths as ATen ops under autograd) or 2 (fused: the pair chain as one
-// autograd function, the trainer's default), at 1 or 2 threads, and BM_ForwardFused: the eval-mode fused inference forward of the same scene, for the ratios of
-// the training issue (training step / reference step, training step / inference forward).
+// autograd function, the trainer's default), at 1 or 2 threads, and BM_ForwardFused: the
+// eval-mode fused inference forward of the same scene, for the ratios of the training issue
+// (training step / reference step, training step / inference forward).
 void BM_TrainStepPath(benchmark::State& state) {
   const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
                     : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
