@@ -36,7 +36,7 @@ void ModelConfig::register_fields(ConfigRegistry& r) {
   r.add("model.num_modes", "modes K", &num_modes);
   r.add("model.pred_steps", "future steps T at 10 Hz", &pred_steps);
   r.add("model.bezier_order", "Bezier order of the decoder", &bezier_order);
-  r.add_choice("model.fusion_path", "SFT evaluation for inference", &fusion_path,
+  r.add_choice("model.fusion_path", "SFT evaluation path (training and inference)", &fusion_path,
                {"reference", "factorized", "fused"});
 }
 

@@ -30,7 +30,7 @@ struct ModelConfig {
   int64_t num_modes = 6;          // K
   int64_t pred_steps = 60;        // T, future steps at 10 Hz
   int64_t bezier_order = 7;       // control points - 1
-  std::string fusion_path = "fused";  // reference | factorized | fused (inference only)
+  std::string fusion_path = "fused";  // reference | factorized | fused (training and inference)
 
   // Registers every `model.*` key (pointers into *this).
   void register_fields(ConfigRegistry& registry);
