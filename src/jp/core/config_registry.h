@@ -60,4 +60,9 @@ class ConfigRegistry {
   std::vector<Field> fields_;
 };
 
+// "key must be in [lo, hi], got v": the check of an integer key, with the limits the architecture
+// and this machine class can take (a width of 1e11 would ask for terabytes before failing in
+// LibTorch).
+Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi);
+
 }  // namespace jp

@@ -5,20 +5,6 @@
 
 namespace jp::models {
 
-namespace {
-
-// "key must be in [lo, hi], got v": integer keys with the limits the architecture and this
-// machine class can take (a width of 1e11 would ask for terabytes before failing in LibTorch).
-Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi) {
-  if (value < lo || value > hi) {
-    return Error(std::string(key) + " must be in [" + std::to_string(lo) + ", " +
-                 std::to_string(hi) + "], got " + std::to_string(value));
-  }
-  return {};
-}
-
-}  // namespace
-
 void ModelConfig::register_fields(ConfigRegistry& r) {
   r.add_choice("model.kind", "architecture", &kind, {"simpl", "cvae"});
   r.add_choice("model.decoder", "decoder of the SIMPL architecture", &decoder,

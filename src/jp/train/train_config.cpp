@@ -67,16 +67,6 @@ void TrainConfig::register_fields(ConfigRegistry& r) {
 
 namespace {
 
-// "key must be in [lo, hi], got v": integer keys with the limits the architecture and this
-// machine class can take (a width of 1e11 would ask for terabytes before failing in LibTorch).
-Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi) {
-  if (value < lo || value > hi) {
-    return Error(std::string(key) + " must be in [" + std::to_string(lo) + ", " +
-                 std::to_string(hi) + "], got " + std::to_string(value));
-  }
-  return {};
-}
-
 Status finite_at_least(const char* key, double value, double lo) {
   if (!std::isfinite(value) || value < lo) {
     return Error(std::string(key) + " must be a finite number >= " + std::to_string(lo));
