@@ -42,8 +42,7 @@ std::shared_ptr<jp::models::MotionModelImpl>& model(int index) {
   static std::vector<std::shared_ptr<jp::models::MotionModelImpl>> models = [] {
     std::vector<std::shared_ptr<jp::models::MotionModelImpl>> out;
     for (int i = 0; i < 5; ++i) {
-      jp::models::ModelSpec spec;
-      spec.simpl = jp::models::SimplOptions();  // paper widths
+      jp::models::ModelConfig spec;  // paper widths
       if (i == 2) spec.decoder = jp::models::DecoderKind::kMultiMlp;
       if (i == 3) spec.decoder = jp::models::DecoderKind::kAnchorTransformer;
       if (i == 4) spec.kind = jp::models::ModelKind::kCvae;
@@ -144,8 +143,8 @@ void BM_PaperModelTrain(benchmark::State& state) {
   const int index = static_cast<int>(state.range(0));
   const auto path = state.range(1) == 1 ? jp::models::FusionPath::kFactorized
                                         : jp::models::FusionPath::kFused;
-  jp::models::ModelSpec spec;
-  spec.simpl = jp::models::SimplOptions().fusion_path(path);
+  jp::models::ModelConfig spec;
+  spec.fusion_path = path;
   if (index == 2) spec.decoder = jp::models::DecoderKind::kMultiMlp;
   if (index == 3) spec.decoder = jp::models::DecoderKind::kAnchorTransformer;
   if (index == 4) spec.kind = jp::models::ModelKind::kCvae;
@@ -154,7 +153,7 @@ void BM_PaperModelTrain(benchmark::State& state) {
   m->train();
   m->to(jp::bench::device());
   torch::optim::Adam adam(m->parameters(), torch::optim::AdamOptions(1e-3));
-  jp::losses::LossSettings loss;
+  jp::losses::LossConfig loss;
   loss.kind = index == 0   ? jp::losses::LossKind::kSimpl
               : index == 4 ? jp::losses::LossKind::kElbo
                            : jp::losses::LossKind::kScene;

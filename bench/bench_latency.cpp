@@ -60,7 +60,7 @@ fs::path checkpoint_of(const std::string& name) {
   auto config = jp::train::load_train_config("paper/" + name, {});
   if (!config) throw std::runtime_error(config.error());
   torch::manual_seed(0);
-  auto model = jp::models::make_model(config->model_spec());
+  auto model = jp::models::make_model(config->model);
   jp::serialize::TrainingCheckpoint checkpoint;
   checkpoint.config_text = jp::train::dump_train_config(*config);
   checkpoint.model = jp::serialize::module_state_dict(*model);

@@ -93,7 +93,7 @@ TEST(ElboLoss, IsTheRegressionPlusBetaTimesTheMeanKl) {
   // KL: mean over actors per scene (2 and 10), then over scenes (6), times beta.
   EXPECT_NEAR(terms.kl_loss.item<double>(), 0.5 * 6.0, 1e-6);
   EXPECT_NEAR(terms.loss.item<double>(), 0.375 + 3.0, 1e-6);
-  LossSettings settings;
+  LossConfig settings;
   settings.kind = LossKind::kElbo;
   settings.beta = 0.5;
   EXPECT_NEAR(training_loss(c.out, c.targets, settings).loss.item<double>(), 3.375, 1e-6);
@@ -109,7 +109,7 @@ TEST(LossKinds, ScoredOnlyNarrowsTheSimplLoss) {
   c.targets.ang_fut = torch::zeros({3, 2, 2});
   c.targets.yaw_loss_mask = torch::ones({3}, torch::kBool);
   c.targets.scored_actor_indices = {{1}, {}};
-  LossSettings settings;
+  LossConfig settings;
   settings.kind = LossKind::kSimpl;
   const auto all = training_loss(c.out, c.targets, settings);
   settings.scene.scored_only = true;
@@ -129,7 +129,7 @@ TEST(LossKinds, ParseAndPrint) {
     EXPECT_EQ(to_string(*parse_loss_kind(name)), std::string(name));
   }
   EXPECT_FALSE(parse_loss_kind("wta"));
-  LossSettings bad;
+  LossConfig bad;
   bad.beta = -1;
   EXPECT_FALSE(bad.validate());
 }

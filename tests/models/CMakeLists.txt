@@ -1,5 +1,6 @@
 jp_add_test(models_test SOURCES models_test.cpp DEPS jp::models jp::train LABELS unit TORCH)
 jp_add_test(models_threads_test SOURCES threads_test.cpp DEPS jp::models LABELS unit TORCH)
+jp_add_test(models_device_test SOURCES device_test.cpp DEPS jp::models LABELS unit TORCH)
 jp_add_test(models_golden_test SOURCES models_golden_test.cpp DEPS jp::models jp::train
             LABELS data TORCH)
 jp_add_test(joint_models_test SOURCES joint_models_test.cpp DEPS jp::models jp::train LABELS unit TORCH)

@@ -19,16 +19,21 @@
 namespace jp::models {
 namespace {
 
-SimplOptions small_options(int64_t modes = 6) {
-  return SimplOptions().d_actor(32).d_lane(32).d_rpe(32).d_embed(32).n_scene_layer(2)
-      .n_scene_head(4).num_modes(modes).dropout(0.0);
+// Width 32, 2 SFT layers of 4 heads, no dropout.
+ModelConfig small_config(int64_t modes = 6) {
+  ModelConfig c;
+  c.d_embed = 32;
+  c.n_scene_layer = 2;
+  c.n_scene_head = 4;
+  c.num_modes = modes;
+  c.dropout = 0.0;
+  return c;
 }
 
 std::shared_ptr<MotionModelImpl> make(ModelKind kind, DecoderKind decoder, int64_t modes = 6) {
-  ModelSpec spec;
+  ModelConfig spec = small_config(modes);
   spec.kind = kind;
   spec.decoder = decoder;
-  spec.simpl = small_options(modes);
   spec.latent_dim = 8;
   spec.cvae_sft_layers = 1;
   torch::manual_seed(3);
@@ -282,9 +287,8 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
 // CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
 // with a copy dimension, for the prior and the decoder, with several scenes and samples.
 TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
-  ModelSpec spec;
+  ModelConfig spec = small_config();
   spec.kind = ModelKind::kCvae;
-  spec.simpl = small_options();
   spec.latent_dim = 8;
   spec.cvae_sft_layers = 2;  // the first layer updates the edges in place
   torch::manual_seed(3);
@@ -310,10 +314,10 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
 // Training on the CPU: the posterior's copy (and the prior) through the fused training path gives
 // the factorised ATen path's loss terms and gradients, for every parameter of the CVAE.
 TEST(Cvae, FusedTrainingPathEqualsTheFactorisedGradients) {
-  ModelSpec spec;
+  ModelConfig spec = small_config();  // dropout 0: deterministic in train mode
   spec.kind = ModelKind::kCvae;
   // 8 heads: the fused training path's kernels (other head counts run the ATen maths).
-  spec.simpl = small_options().n_scene_head(8).dropout(0.0);  // deterministic in train mode
+  spec.n_scene_head = 8;
   spec.latent_dim = 8;
   spec.cvae_sft_layers = 2;
   const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
@@ -349,9 +353,13 @@ TEST(ModelFactory, NamesRoundTripAndUnknownNamesFail) {
   EXPECT_EQ(to_string(*parse_model_kind("cvae")), std::string("cvae"));
   EXPECT_FALSE(parse_decoder_kind("transformer"));
   EXPECT_FALSE(parse_model_kind("vae"));
-  ModelSpec bad;
-  bad.simpl = small_options().n_scene_head(5);
+  ModelConfig bad = small_config();
+  bad.n_scene_head = 5;
   EXPECT_THROW(make_model(bad), ContractError);
+  ModelConfig cvae_with_decoder = small_config();
+  cvae_with_decoder.kind = ModelKind::kCvae;
+  cvae_with_decoder.decoder = DecoderKind::kAnchorTransformer;
+  EXPECT_THROW(make_model(cvae_with_decoder), ContractError);
 }
 
 }  // namespace

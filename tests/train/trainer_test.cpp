@@ -214,7 +214,7 @@ TEST(TrainConfig, FilesOverridesAndErrors) {
   ASSERT_TRUE(config) << config.error();
   EXPECT_EQ(config->model.d_embed, 32);
   EXPECT_DOUBLE_EQ(config->model.dropout, 0.2);
-  EXPECT_EQ(config->optim.schedule, "polyline");
+  EXPECT_EQ(config->optim.schedule, ScheduleKind::kPolyline);
   EXPECT_EQ(config->run.epochs, 7);
   EXPECT_EQ(config->run.batch_size, 2);
   // The dump reads back to the same configuration.
@@ -265,7 +265,7 @@ TEST(LrSchedule, PaperStepAndReferencePolyline) {
   EXPECT_DOUBLE_EQ(paper.lr(39), 1e-3);
   EXPECT_DOUBLE_EQ(paper.lr(40), 1e-4);
   OptimConfig poly;
-  poly.schedule = "polyline";
+  poly.schedule = ScheduleKind::kPolyline;
   const LrSchedule reference(poly);
   // simpl-spec.md §5: epochs 0..4, 36..39, 40+.
   const double expected[] = {1.0e-4, 2.8e-4, 4.6e-4, 6.4e-4, 8.2e-4};

@@ -18,9 +18,13 @@ using serialize::StateDict;
 // Partial warm starts of the per-mode decoders from a SIMPL: every head's cls / reg MLPs are
 // copies of SIMPL's shared ones, the proj layers and anchors stay fresh, the rest loads by name.
 TEST(WarmStartTest, PerModeHeadsStartFromTheSharedDecoder) {
-  models::ModelSpec simpl_spec;
-  simpl_spec.simpl = models::SimplOptions().d_embed(16).n_scene_layer(1).n_scene_head(2)
-                         .num_modes(3).pred_steps(10).bezier_order(3);
+  models::ModelConfig simpl_spec;
+  simpl_spec.d_embed = 16;
+  simpl_spec.n_scene_layer = 1;
+  simpl_spec.n_scene_head = 2;
+  simpl_spec.num_modes = 3;
+  simpl_spec.pred_steps = 10;
+  simpl_spec.bezier_order = 3;
   torch::manual_seed(1);
   auto simpl = models::make_model(simpl_spec);
   const StateDict source = module_state_dict(*simpl);
@@ -33,7 +37,7 @@ TEST(WarmStartTest, PerModeHeadsStartFromTheSharedDecoder) {
   };
   for (const auto decoder : {models::DecoderKind::kMultiMlp, models::DecoderKind::kAnchorTransformer}) {
     SCOPED_TRACE(models::to_string(decoder));
-    models::ModelSpec spec = simpl_spec;
+    models::ModelConfig spec = simpl_spec;
     spec.decoder = decoder;
     torch::manual_seed(2);
     auto model = models::make_model(spec);

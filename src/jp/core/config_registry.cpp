@@ -13,17 +13,18 @@
 
 namespace jp {
 
-namespace {
-
-std::string trim(std::string_view s) {
+std::string trim_blanks(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
   return std::string(s);
 }
 
+namespace {
+
+
 template <typename T>
 Status parse_integer(std::string_view text, T* out) {
-  const std::string t = trim(text);
+  const std::string t = trim_blanks(text);
   T value{};
   const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
   if (ec != std::errc() || ptr != t.data() + t.size() || t.empty()) {
@@ -34,7 +35,7 @@ Status parse_integer(std::string_view text, T* out) {
 }
 
 Status parse_double(std::string_view text, double* out) {
-  const std::string t = trim(text);
+  const std::string t = trim_blanks(text);
   if (t.empty()) return Error{"empty value, expected a number"};
   char* end = nullptr;
   const double value = std::strtod(t.c_str(), &end);
@@ -45,7 +46,9 @@ Status parse_double(std::string_view text, double* out) {
   return {};
 }
 
-std::string format_double(double v) {
+}  // namespace
+
+std::string format_config_number(double v) {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.17g", v);
   // Shortest text that reads back to the same double.
@@ -56,6 +59,10 @@ std::string format_double(double v) {
   }
   return buffer;
 }
+
+namespace {
+
+std::string format_double(double v) { return format_config_number(v); }
 
 // Walks a YAML node, calling `leaf(dotted_key, scalar_text_or_flow_sequence)` for each value.
 Status walk(const YAML::Node& node, const std::string& prefix,
@@ -82,10 +89,10 @@ Status walk(const YAML::Node& node, const std::string& prefix,
 
 }  // namespace
 
-void ConfigRegistry::add(std::string key, std::string help, bool* value) {
+FieldRef<bool> ConfigRegistry::add(std::string key, std::string help, bool* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view text) -> Status {
-                       const std::string t = trim(text);
+                       const std::string t = trim_blanks(text);
                        if (t == "true" || t == "1" || t == "yes" || t == "on") {
                          *value = true;
                        } else if (t == "false" || t == "0" || t == "no" || t == "off") {
@@ -95,46 +102,52 @@ void ConfigRegistry::add(std::string key, std::string help, bool* value) {
                        }
                        return {};
                      },
-                     [value] { return std::string(*value ? "true" : "false"); }});
+                     [value] { return std::string(*value ? "true" : "false"); }, {}});
+  return FieldRef<bool>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, int64_t* value) {
+FieldRef<int64_t> ConfigRegistry::add(std::string key, std::string help, int64_t* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view t) { return parse_integer(t, value); },
-                     [value] { return std::to_string(*value); }});
+                     [value] { return std::to_string(*value); }, {}});
+  return FieldRef<int64_t>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, int* value) {
+FieldRef<int> ConfigRegistry::add(std::string key, std::string help, int* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view t) { return parse_integer(t, value); },
-                     [value] { return std::to_string(*value); }});
+                     [value] { return std::to_string(*value); }, {}});
+  return FieldRef<int>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, uint64_t* value) {
+FieldRef<uint64_t> ConfigRegistry::add(std::string key, std::string help, uint64_t* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view t) { return parse_integer(t, value); },
-                     [value] { return std::to_string(*value); }});
+                     [value] { return std::to_string(*value); }, {}});
+  return FieldRef<uint64_t>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, double* value) {
+FieldRef<double> ConfigRegistry::add(std::string key, std::string help, double* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view t) { return parse_double(t, value); },
-                     [value] { return format_double(*value); }});
+                     [value] { return format_double(*value); }, {}});
+  return FieldRef<double>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, std::string* value) {
+FieldRef<std::string> ConfigRegistry::add(std::string key, std::string help, std::string* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view t) -> Status {
-                       *value = trim(t);
+                       *value = trim_blanks(t);
                        return {};
                      },
-                     [value] { return "\"" + *value + "\""; }});
+                     [value] { return "\"" + *value + "\""; }, {}});
+  return FieldRef<std::string>(*this, value);
 }
 
-void ConfigRegistry::add(std::string key, std::string help, std::vector<double>* value) {
+FieldRef<std::vector<double>> ConfigRegistry::add(std::string key, std::string help, std::vector<double>* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view text) -> Status {
-                       std::string t = trim(text);
+                       std::string t = trim_blanks(text);
                        if (!t.empty() && t.front() == '[' && t.back() == ']') {
                          t = t.substr(1, t.size() - 2);
                        }
@@ -155,23 +168,24 @@ void ConfigRegistry::add(std::string key, std::string help, std::vector<double>*
                          out += (i ? ", " : "") + format_double((*value)[i]);
                        }
                        return out + "]";
-                     }});
+                     }, {}});
+  return FieldRef<std::vector<double>>(*this, value);
 }
 
-void ConfigRegistry::add_choice(std::string key, std::string help, std::string* value,
-                                std::vector<std::string> choices) {
-  fields_.push_back({std::move(key), std::move(help),
-                     [value, choices](std::string_view text) -> Status {
-                       const std::string t = trim(text);
-                       if (std::find(choices.begin(), choices.end(), t) == choices.end()) {
-                         std::string valid;
-                         for (const auto& c : choices) valid += (valid.empty() ? "" : ", ") + c;
-                         return Error{"'" + t + "' is not one of: " + valid};
-                       }
-                       *value = t;
-                       return {};
-                     },
-                     [value] { return *value; }});
+void ConfigRegistry::add_check(std::function<Status()> check) {
+  fields_.back().checks.push_back(std::move(check));
+}
+
+Status ConfigRegistry::validate() const {
+  for (const auto& field : fields_) {
+    for (const auto& check : field.checks) {
+      if (Status status = check(); !status) {
+        const std::string& cause = status.message();
+        return Error(field.key + (cause.starts_with(':') ? "" : " ") + cause);
+      }
+    }
+  }
+  return {};
 }
 
 const ConfigRegistry::Field* ConfigRegistry::find(std::string_view key) const {
@@ -205,7 +219,7 @@ Status ConfigRegistry::set_assignment(std::string_view assignment) {
   if (eq == std::string_view::npos || eq == 0) {
     return Error{"--set expects key=value, got '" + std::string(assignment) + "'"};
   }
-  return set(trim(assignment.substr(0, eq)), assignment.substr(eq + 1));
+  return set(trim_blanks(assignment.substr(0, eq)), assignment.substr(eq + 1));
 }
 
 Status ConfigRegistry::load_yaml_text(std::string_view text, const std::string& source,

@@ -636,7 +636,7 @@ Expected<ExperimentResult> run_experiment(const ExperimentOptions& options) {
     result.runs.push_back(run);
     if (warm && name == options.warm_start_from) source_done = true;
     const fs::path ckpt = run_dir / train::kLastCheckpointName;
-    const bool generative = config.model.kind == "cvae";
+    const bool generative = config.model.kind == models::ModelKind::kCvae;
     log::info("experiment: {}: evaluating on {}", name, val_data.string());
     // One open model for the evaluations, the submissions and the timing.
     PredictorOptions opened;

@@ -2,31 +2,39 @@
 
 namespace jp::losses {
 
-std::optional<LossKind> parse_loss_kind(std::string_view text) {
-  if (text == "simpl") return LossKind::kSimpl;
-  if (text == "scene") return LossKind::kScene;
-  if (text == "elbo") return LossKind::kElbo;
-  return std::nullopt;
+void LossConfig::register_fields(ConfigRegistry& r) {
+  models::register_loss_kind(r, &kind);
+  r.add("loss.lambda_reg", "scene loss: regression weight", &scene.lambda_reg).at_least(0.0);
+  r.add("loss.lambda_cls", "scene loss: classification weight", &scene.lambda_cls).at_least(0.0);
+  r.add("loss.beta", "ELBO: weight of the KL term", &beta).at_least(0.0);
+  r.add("loss.scored_only",
+        "train on the scored actors only (every loss: SIMPL's TRAIN_MASK, the scene regression, "
+        "the ELBO)",
+        &scene.scored_only);
+  r.add("loss.cls_coef", "classification weight", &simpl.cls_coef).at_least(0.0);
+  r.add("loss.reg_coef", "regression weight", &simpl.reg_coef).at_least(0.0);
+  r.add("loss.yaw_coef", "yaw weight", &simpl.yaw_coef).at_least(0.0);
+  r.add("loss.margin", "classification hinge margin", &simpl.margin).at_least(0.0);
+  r.add("loss.cls_th_m", "no classification when the best mode misses by this", &simpl.cls_th_m)
+      .greater_than(0.0);
+  r.add("loss.cls_ignore_m", "modes this close to the best are not pushed down",
+        &simpl.cls_ignore_m)
+      .at_least(0.0);
+  r.add("loss.yaw_loss", "add the yaw term", &simpl.yaw_loss);
 }
 
-const char* to_string(LossKind kind) {
-  switch (kind) {
-    case LossKind::kSimpl: return "simpl";
-    case LossKind::kScene: return "scene";
-    case LossKind::kElbo: return "elbo";
-  }
-  return "?";
-}
-
-Status LossSettings::validate() const {
+Status LossConfig::validate() const {
+  LossConfig copy = *this;
+  ConfigRegistry registry;
+  copy.register_fields(registry);
+  JP_RETURN_IF_ERROR(registry.validate());
   JP_RETURN_IF_ERROR(simpl.validate());
   JP_RETURN_IF_ERROR(scene.validate());
-  if (!(beta >= 0)) return Error("loss.beta must be >= 0");
   return {};
 }
 
 LossTerms training_loss(const models::ModelOutput& output, const data::SceneTargets& targets,
-                        const LossSettings& settings) {
+                        const LossConfig& settings) {
   switch (settings.kind) {
     case LossKind::kSimpl: {
       if (!settings.scene.scored_only) return simpl_loss(output, targets, settings.simpl);

@@ -4,30 +4,33 @@
 #include <optional>
 #include <string_view>
 
+#include "jp/core/config_registry.h"
 #include "jp/core/status.h"
 #include "jp/losses/scene_loss.h"
 #include "jp/losses/simpl_loss.h"
+#include "jp/models/model_config.h"
 
 namespace jp::losses {
 
-enum class LossKind {
-  kSimpl,  // SIMPL's marginal WTA loss (model (1); worlds by recombination)
-  kScene,  // scene-level WTA loss (models (2)-(4); worlds = the scene modes)
-  kElbo,   // the CVAE's ELBO (models (5), (6))
-};
-std::optional<LossKind> parse_loss_kind(std::string_view text);  // simpl | scene | elbo
-const char* to_string(LossKind kind);
+// The enum and its spellings live with the model configuration (models/model_config.h), which
+// needs it to know what a trained model's modes are.
+using models::LossKind;
+using models::parse_loss_kind;
+using models::to_string;
 
-struct LossSettings {
+// The loss section of a run configuration (`loss.*` keys).
+struct LossConfig {
   LossKind kind = LossKind::kSimpl;
-  SimplLossOptions simpl;
-  SceneLossOptions scene;
-  double beta = 0.05;  // ELBO weight of the KL term
+  SimplLossOptions simpl;  // kSimpl
+  SceneLossOptions scene;  // kScene; scene.scored_only narrows every kind
+  double beta = 0.05;      // kElbo: weight of the KL term
 
+  // Registers every `loss.*` key with its checks (pointers into *this).
+  void register_fields(ConfigRegistry& registry);
   Status validate() const;
 };
 
 LossTerms training_loss(const models::ModelOutput& output, const data::SceneTargets& targets,
-                        const LossSettings& settings);
+                        const LossConfig& settings);
 
 }  // namespace jp::losses

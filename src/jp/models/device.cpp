@@ -5,10 +5,11 @@
 
 #include <charconv>
 #include <fstream>
+#include <limits>
 
 namespace jp::models {
 
-Expected<torch::Device> parse_device(const std::string& text) {
+Expected<torch::Device> parse_device_name(const std::string& text) {
   if (text == "cpu") return torch::Device(torch::kCPU);
   int index = -1;
   bool syntax = text == "cuda";
@@ -16,9 +17,18 @@ Expected<torch::Device> parse_device(const std::string& text) {
     const char* first = text.data() + 5;
     const char* last = text.data() + text.size();
     const auto [end, ec] = std::from_chars(first, last, index);
-    syntax = ec == std::errc() && end == last && index >= 0;
+    syntax = ec == std::errc() && end == last && index >= 0 &&
+             index <= std::numeric_limits<c10::DeviceIndex>::max();
   }
   if (!syntax) return Error("device '" + text + "': not a device (cpu, cuda or cuda:N)");
+  return index < 0 ? torch::Device(torch::kCUDA)
+                   : torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(index));
+}
+
+Expected<torch::Device> parse_device(const std::string& text) {
+  JP_ASSIGN_OR_RETURN(const torch::Device device, parse_device_name(text));
+  if (device.is_cpu()) return device;
+  const int index = device.has_index() ? device.index() : -1;
   if (!torch::cuda::is_available()) {
     return Error("device '" + text + "': CUDA is not available (this LibTorch has no CUDA, or no "
                  "GPU is visible)");
@@ -28,8 +38,7 @@ Expected<torch::Device> parse_device(const std::string& text) {
     return Error("device '" + text + "': there are " + std::to_string(count) + " GPUs (cuda:0.." +
                  std::to_string(count - 1) + ")");
   }
-  return index < 0 ? torch::Device(torch::kCUDA)
-                   : torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(index));
+  return device;
 }
 
 namespace {

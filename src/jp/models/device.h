@@ -12,6 +12,9 @@
 namespace jp::models {
 
 Expected<torch::Device> parse_device(const std::string& text);
+// The spelling only, without asking whether the device is there (a configuration checked on
+// another machine than the one it runs on).
+Expected<torch::Device> parse_device_name(const std::string& text);
 
 // What the tables record as the device: the CPU's model name (/proc/cpuinfo) or the GPU's name
 // (the CUDA driver's cuDeviceGetName), e.g. "NVIDIA H100 80GB HBM3 (cuda:0)".

@@ -7,33 +7,11 @@
 
 namespace jp::models {
 
-std::optional<ModelKind> parse_model_kind(std::string_view text) {
-  if (text == "simpl") return ModelKind::kSimpl;
-  if (text == "cvae") return ModelKind::kCvae;
-  return std::nullopt;
-}
-
-std::optional<DecoderKind> parse_decoder_kind(std::string_view text) {
-  if (text == "mlp") return DecoderKind::kMlp;
-  if (text == "multi_mlp") return DecoderKind::kMultiMlp;
-  if (text == "anchor") return DecoderKind::kAnchorTransformer;
-  return std::nullopt;
-}
-
-const char* to_string(ModelKind kind) { return kind == ModelKind::kSimpl ? "simpl" : "cvae"; }
-
-const char* to_string(DecoderKind kind) {
-  switch (kind) {
-    case DecoderKind::kMlp: return "mlp";
-    case DecoderKind::kMultiMlp: return "multi_mlp";
-    case DecoderKind::kAnchorTransformer: return "anchor";
-  }
-  return "?";
-}
-
-std::shared_ptr<MotionModelImpl> make_model(const ModelSpec& spec) {
-  const auto& s = spec.simpl;
+std::shared_ptr<MotionModelImpl> make_model(const ModelConfig& spec) {
+  const SimplOptions s = spec.simpl_options();
   s.validate();
+  JP_CHECK(spec.kind != ModelKind::kCvae || spec.decoder == DecoderKind::kMlp,
+           "make_model: the CVAE has its own decoder (model.decoder mlp)");
   if (spec.kind == ModelKind::kCvae) {
     return std::make_shared<CvaeModelImpl>(CvaeOptions()
                                                .simpl(s)

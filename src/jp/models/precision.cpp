@@ -7,19 +7,27 @@ namespace jp::models {
 
 bool bf16_autocast_available() { return TORCH_VERSION_MAJOR >= 2; }
 
-Expected<Precision> parse_precision(const std::string& text) {
-  if (text == "fp32") return Precision::kFp32;
-  if (text != "bf16") return Error("precision '" + text + "': not a precision (fp32 or bf16)");
-  if (!bf16_autocast_available()) {
+Status check_precision_available(Precision precision) {
+  if (precision == Precision::kBf16 && !bf16_autocast_available()) {
     return Error("precision 'bf16' needs LibTorch >= 2 (this build has LibTorch " +
                  std::string(TORCH_VERSION) +
                  "); build against the PyPI wheel: JP_TORCH=pip scripts/setup");
   }
-  return Precision::kBf16;
+  return {};
+}
+
+Expected<Precision> parse_precision(const std::string& text) {
+  const auto parsed = parse_enum<Precision>(kPrecisionNames, text);
+  if (!parsed) {
+    return Error("precision '" + text + "': not a precision (" +
+                 enum_choices<Precision>(kPrecisionNames, " or ") + ")");
+  }
+  JP_RETURN_IF_ERROR(check_precision_available(*parsed));
+  return *parsed;
 }
 
 const char* to_string(Precision precision) {
-  return precision == Precision::kBf16 ? "bf16" : "fp32";
+  return enum_name<Precision>(kPrecisionNames, precision);
 }
 
 AutocastGuard::AutocastGuard(const torch::Device& device, Precision precision) {

@@ -9,14 +9,19 @@
 
 #include <string>
 
+#include "jp/core/enum_names.h"
 #include "jp/core/status.h"
 
 namespace jp::models {
 
 enum class Precision { kFp32, kBf16 };
+inline constexpr EnumName<Precision> kPrecisionNames[] = {{Precision::kFp32, "fp32"},
+                                                          {Precision::kBf16, "bf16"}};
 
 // "fp32" or "bf16"; an error names the text, or says why bf16 is not available in this build.
 Expected<Precision> parse_precision(const std::string& text);
+// Whether this build can run `precision`; the error says why not (bf16 before LibTorch 2).
+Status check_precision_available(Precision precision);
 const char* to_string(Precision precision);
 // Whether this build can run bf16 autocast (LibTorch >= 2).
 bool bf16_autocast_available();

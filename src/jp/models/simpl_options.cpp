@@ -5,21 +5,12 @@
 namespace jp::models {
 
 bool parse_fusion_path(const std::string& text, FusionPath* path) {
-  if (text == "reference") *path = FusionPath::kReference;
-  else if (text == "factorized") *path = FusionPath::kFactorized;
-  else if (text == "fused") *path = FusionPath::kFused;
-  else return false;
-  return true;
+  const auto parsed = parse_enum<FusionPath>(kFusionPathNames, text);
+  if (parsed) *path = *parsed;
+  return parsed.has_value();
 }
 
-const char* to_string(FusionPath path) {
-  switch (path) {
-    case FusionPath::kReference: return "reference";
-    case FusionPath::kFactorized: return "factorized";
-    case FusionPath::kFused: return "fused";
-  }
-  return "?";
-}
+const char* to_string(FusionPath path) { return enum_name<FusionPath>(kFusionPathNames, path); }
 
 void SimplOptions::validate() const {
   auto positive = [](int64_t value, const char* name) {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "jp/core/enum_names.h"
 #include "jp/scene/feature_layout.h"
 
 namespace jp::models {
@@ -26,6 +27,9 @@ enum class FusionPath {
   kFused,
 };
 
+inline constexpr EnumName<FusionPath> kFusionPathNames[] = {{FusionPath::kReference, "reference"},
+                                                            {FusionPath::kFactorized, "factorized"},
+                                                            {FusionPath::kFused, "fused"}};
 // Parses "reference" | "factorized" | "fused"; false when unknown.
 bool parse_fusion_path(const std::string& text, FusionPath* path);
 const char* to_string(FusionPath path);

@@ -32,16 +32,15 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
     auto config = models::read_trained_model_config(ours->config_text, checkpoint.string());
     if (!config) return Error(config.error());
     try {
-      loaded.model = models::make_model(config->model.spec());
+      loaded.model = models::make_model(config->model);
     } catch (const ContractError& e) {
       return Error(checkpoint.string() + ": bad model configuration: " + e.what());
     }
     JP_RETURN_IF_ERROR(serialize::load_state_dict(*loaded.model, ours->model, checkpoint.string()));
     loaded.joint = config->joint();
-    const std::string arch =
-        config->model.kind == "cvae" ? "cvae" : "simpl/" + config->model.decoder;
     loaded.description = "jointpred checkpoint (epoch " + std::to_string(ours->epoch) + ", " +
-                         arch + ", loss " + config->loss_kind + ")";
+                         config->model.architecture() + ", loss " +
+                         models::to_string(config->loss_kind) + ")";
   } else {
     auto state = serialize::read_state_dict_file(checkpoint);
     if (!state) {

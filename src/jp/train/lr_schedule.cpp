@@ -3,7 +3,7 @@
 namespace jp::train {
 
 LrSchedule::LrSchedule(const OptimConfig& config)
-    : name_(config.schedule),
+    : kind_(config.schedule),
       lr_(config.lr),
       lr_decayed_(config.lr_decayed),
       decay_epoch_(config.decay_epoch),
@@ -11,7 +11,7 @@ LrSchedule::LrSchedule(const OptimConfig& config)
       values_(config.polyline_values) {}
 
 double LrSchedule::lr(int64_t epoch) const {
-  if (name_ == "step") return epoch < decay_epoch_ ? lr_ : lr_decayed_;
+  if (kind_ == ScheduleKind::kStep) return epoch < decay_epoch_ ? lr_ : lr_decayed_;
   const double e = static_cast<double>(epoch);
   if (e <= epochs_.front()) return values_.front();
   for (size_t i = 0; i + 1 < epochs_.size(); ++i) {

@@ -17,10 +17,10 @@ class LrSchedule {
   explicit LrSchedule(const OptimConfig& config);
   // Learning rate of epoch `epoch` (0-based).
   double lr(int64_t epoch) const;
-  const std::string& name() const { return name_; }
+  ScheduleKind kind() const { return kind_; }
 
  private:
-  std::string name_;
+  ScheduleKind kind_;
   double lr_ = 1e-3, lr_decayed_ = 1e-4;
   int64_t decay_epoch_ = 40;
   std::vector<double> epochs_, values_;

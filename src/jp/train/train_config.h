@@ -8,19 +8,29 @@
 #include <string>
 #include <vector>
 
+#include "jp/core/config_registry.h"
+#include "jp/core/enum_names.h"
 #include "jp/core/status.h"
 #include "jp/losses/simpl_loss.h"
 #include "jp/losses/training_loss.h"
-#include "jp/core/config_registry.h"
 #include "jp/models/model_config.h"
 #include "jp/models/model_factory.h"
+#include "jp/models/precision.h"
 #include "jp/models/simpl_options.h"
 
 namespace jp::train {
 
+// The learning-rate schedules (lr_schedule.h): the paper's step, the reference's PolylineLR.
+enum class ScheduleKind { kStep, kPolyline };
+inline constexpr EnumName<ScheduleKind> kScheduleKindNames[] = {{ScheduleKind::kStep, "step"},
+                                                                {ScheduleKind::kPolyline, "polyline"}};
+inline const char* to_string(ScheduleKind kind) {
+  return enum_name<ScheduleKind>(kScheduleKindNames, kind);
+}
+
 struct OptimConfig {
   double lr = 1e-3;                 // learning rate of the `step` schedule before the decay
-  std::string schedule = "step";    // step (paper: lr, then lr_decayed from decay_epoch) | polyline
+  ScheduleKind schedule = ScheduleKind::kStep;  // step: lr, then lr_decayed from decay_epoch
   int64_t decay_epoch = 40;         // first epoch at lr_decayed (step)
   double lr_decayed = 1e-4;         // learning rate from decay_epoch on (step)
   std::vector<double> polyline_epochs = {0, 5, 35, 40};       // reference PolylineLR milestones
@@ -30,6 +40,8 @@ struct OptimConfig {
   double beta2 = 0.999;             // Adam
   double eps = 1e-8;                // Adam
   double weight_decay = 0.0;        // Adam
+
+  void register_fields(ConfigRegistry& registry);  // its `optim.*` keys, with their checks
 };
 
 struct DataConfig {
@@ -39,6 +51,8 @@ struct DataConfig {
   int64_t max_train_scenes = 0;     // use only the first N training scenes; 0: all
   int64_t max_val_scenes = 0;       // use only the first N validation scenes; 0: all
   bool validate = true;             // false: trained without validation on purpose (--no-val)
+
+  void register_fields(ConfigRegistry& registry);  // its `data.*` keys, with their checks
 };
 
 struct RunConfig {
@@ -52,7 +66,9 @@ struct RunConfig {
   std::string device = "cpu";       // cpu | cuda | cuda:N
   int threads = 1;                  // torch intra-op + OpenBLAS threads; 0: all cores (threads.h)
   int workers = 1;                  // loader threads collating batches ahead (0: in the loop)
-  std::string precision = "fp32";   // fp32 | bf16 (autocast of forward and loss; LibTorch >= 2)
+  models::Precision precision = models::Precision::kFp32;  // bf16: autocast of forward and loss
+
+  void register_fields(ConfigRegistry& registry);  // its `run.*` keys, with their checks
 };
 
 // Warm start (`train --init FILE [--init-partial]`): the weights a new run starts from.
@@ -60,15 +76,14 @@ struct InitConfig {
   std::string checkpoint;  // empty: the seeded initialisation
   bool partial = false;    // copy the tensors that match by name and shape only
   std::string sha256;      // of the file when the run started (recorded, checked at start)
+
+  void register_fields(ConfigRegistry& registry);  // its `init.*` keys, with their checks
 };
 
 struct TrainConfig {
   models::ModelConfig model;  // model.* (models/model_config.h)
   InitConfig init;
-  std::string loss_kind = "simpl";    // loss.kind: simpl | scene | elbo (models::register_loss_kind)
-  losses::SimplLossOptions loss;      // loss.* of kind simpl
-  losses::SceneLossOptions scene_loss;  // loss.lambda_reg, loss.lambda_cls of kind scene
-  double beta = 0.05;                 // loss.beta of kind elbo
+  losses::LossConfig loss;    // loss.* (losses/training_loss.h)
   OptimConfig optim;
   DataConfig data;
   RunConfig run;
@@ -78,11 +93,9 @@ struct TrainConfig {
   // Names the first bad field.
   Status validate() const;
   models::SimplOptions simpl_options() const;
-  models::ModelSpec model_spec() const;
-  losses::LossSettings loss_settings() const;
   // Trained to predict joint worlds directly (scene loss or ELBO): its worlds are its K modes
   // with the scene probabilities, not a recombination of marginals.
-  bool joint() const { return loss_kind != "simpl"; }
+  bool joint() const { return loss.kind != models::LossKind::kSimpl; }
 };
 
 // Defaults, then `file` (if not empty), then the overrides in order; validated.

@@ -274,11 +274,7 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
     if (!device) return Error("run.device: " + device.error());
     s.device = *device;
   }
-  {
-    auto precision = models::parse_precision(config.run.precision);
-    if (!precision) return Error("run.precision: " + precision.error());
-    s.precision = *precision;
-  }
+  s.precision = config.run.precision;  // validated with the configuration
   if (comm && s.device.is_cuda() && !s.device.has_index()) {
     s.device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(comm->env().local_rank));
   }
@@ -326,7 +322,7 @@ Expected<std::unique_ptr<Trainer>> Trainer::create_local(TrainConfig config, Dat
 
   torch::manual_seed(config.run.seed);  // initialisation
   try {
-    s.model = models::make_model(config.model_spec());
+    s.model = models::make_model(config.model);
   } catch (const ContractError& e) {
     return Error(std::string("model: ") + e.what());
   }
@@ -508,7 +504,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
         // bf16: forward and loss under autocast, backward outside it (fp32 weights and Adam).
         models::AutocastGuard autocast(s.device, s.precision);
         const auto output = s.model->forward(batch.inputs, forward);
-        terms = losses::training_loss(output, batch.targets, config_.loss_settings());
+        terms = losses::training_loss(output, batch.targets, config_.loss);
       }
       const double weight = static_cast<double>(scenes_in_batch) / step_scenes;
       (terms.loss * weight).backward();
@@ -575,7 +571,7 @@ Status Trainer::validate(EpochRecord* record) {
   const int64_t num_batches = (n + bs - 1) / bs;
   // Scene-weighted sums: 5 loss terms, the scene count, the 8 metrics and their scene count.
   std::vector<double> sums(15, 0.0);
-  const auto settings = config_.loss_settings();
+  const auto settings = config_.loss;
   std::vector<std::vector<int64_t>> rank_batches;
   for (int64_t batch_idx = s.rank; batch_idx < num_batches; batch_idx += s.world_size) {
     const int64_t begin = batch_idx * bs;
@@ -652,7 +648,7 @@ Status Trainer::save(const std::filesystem::path& path, int64_t epochs_done) {
       if (t->defined()) *t = t->to(torch::kCPU);
     }
   }
-  checkpoint.lr_schedule.name = s.schedule->name();
+  checkpoint.lr_schedule.name = to_string(s.schedule->kind());
   checkpoint.lr_schedule.last_epoch = epochs_done - 1;
   checkpoint.lr_schedule.last_lr = {s.schedule->lr(std::max<int64_t>(epochs_done - 1, 0))};
   return serialize::save_checkpoint(path, checkpoint);
@@ -748,7 +744,7 @@ Status check_warm_start(const TrainConfig& config) {
                         serialize::read_model_weights(config.init.checkpoint));
   std::shared_ptr<models::MotionModelImpl> model;
   try {
-    model = models::make_model(config.model_spec());
+    model = models::make_model(config.model);
   } catch (const ContractError& e) {
     return Error(std::string("model: ") + e.what());
   }
