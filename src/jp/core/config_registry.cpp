@@ -292,12 +292,4 @@ std::vector<std::string> ConfigRegistry::keys() const {
   return out;
 }
 
-Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi) {
-  if (value < lo || value > hi) {
-    return Error(std::string(key) + " must be in [" + std::to_string(lo) + ", " +
-                 std::to_string(hi) + "], got " + std::to_string(value));
-  }
-  return {};
-}
-
 }  // namespace jp

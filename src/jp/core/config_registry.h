@@ -158,9 +158,4 @@ FieldRef<T>& FieldRef<T>::greater_than(T lo) {
   });
 }
 
-// "key must be in [lo, hi], got v": the check of an integer key, with the limits the architecture
-// and this machine class can take (a width of 1e11 would ask for terabytes before failing in
-// LibTorch).
-Status in_range(const char* key, int64_t value, int64_t lo, int64_t hi);
-
 }  // namespace jp
