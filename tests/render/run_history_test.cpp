@@ -38,13 +38,13 @@ TEST(RunHistory, ParsesEpochsInOrder) {
   const auto history = parse_run_history(text, "run/metrics.jsonl");
   ASSERT_TRUE(history) << history.error();
   ASSERT_EQ(history->epochs.size(), 2u);
-  EXPECT_EQ(history->epochs[0].epoch, 1);
-  EXPECT_FALSE(history->epochs[0].val);
+  EXPECT_EQ(history->epochs[0].epoch, 0);  // the file's epoch 1 (0-based in memory)
+  EXPECT_FALSE(history->epochs[0].validated);
   EXPECT_DOUBLE_EQ(history->epochs[0].train_loss, 3.0);
-  EXPECT_EQ(history->epochs[1].epoch, 2);
-  ASSERT_TRUE(history->epochs[1].val);
-  EXPECT_NEAR(history->epochs[1].val->minfde_k, 1.0 + 2.0 / 3.0, 1e-6);
-  EXPECT_EQ(history->epochs[1].val->scenes, 16);
+  EXPECT_EQ(history->epochs[1].epoch, 1);
+  ASSERT_TRUE(history->epochs[1].validated);
+  EXPECT_NEAR(history->epochs[1].val.minfde_k, 1.0 + 2.0 / 3.0, 1e-6);
+  EXPECT_EQ(history->epochs[1].val.num_scenes, 16);
   EXPECT_TRUE(history->epochs[1].best);
 }
 
@@ -63,7 +63,27 @@ TEST(RunHistory, NullIsAGap) {
   line.replace(at, line.find(',', at) - at, "null");
   const auto history = parse_run_history(line, "m.jsonl");
   ASSERT_TRUE(history) << history.error();
-  EXPECT_TRUE(std::isnan(history->epochs[0].val->loss));
+  EXPECT_TRUE(std::isnan(history->epochs[0].val_loss));
+}
+
+// An ELBO run's records carry the KL terms (beta * KL); records without them (runs from before
+// the ELBO, and the lines above) read as 0.
+TEST(RunHistory, ReadsTheKlTerms) {
+  std::string line = record(1, true, 2.0);
+  line.insert(line.find(",\"train_scenes\""), ",\"train_kl\":0.25");
+  line.insert(line.find(",\"val_scenes\""), ",\"val_kl\":0.375");
+  const auto history = parse_run_history(line + "\n" + record(2, true, 1.5), "m.jsonl");
+  ASSERT_TRUE(history) << history.error();
+  ASSERT_EQ(history->epochs.size(), 2u);
+  EXPECT_DOUBLE_EQ(history->epochs[0].train_kl, 0.25);
+  EXPECT_DOUBLE_EQ(history->epochs[0].val_kl, 0.375);
+  EXPECT_EQ(history->epochs[1].train_kl, 0.0);
+  EXPECT_EQ(history->epochs[1].val_kl, 0.0);
+  std::string bad = line;
+  bad.replace(bad.find("\"val_kl\":0.375"), 14, "\"val_kl\":\"x\"");
+  const auto error = parse_run_history(bad, "m.jsonl");
+  ASSERT_FALSE(error);
+  EXPECT_EQ(error.error(), "m.jsonl:1: 'val_kl' must be a number");
 }
 
 void expect_error(const std::string& text, const std::string& expected) {

@@ -34,37 +34,50 @@ struct PanelSpec {
   bool mark_best = false;  // a dot at each run's best epoch on the first series
 };
 
-Getter val(double ValidationRecord::*member) {
+using Metrics = eval::ValidationMetrics;
+
+// A validation number of the record (`val_loss`) or of its metrics (`val.minade_k`).
+Getter val(double EpochRecord::*member) {
   return [member](const EpochRecord& r) -> std::optional<double> {
-    if (!r.val) return std::nullopt;
-    return (*r.val).*member;
+    if (!r.validated) return std::nullopt;
+    return r.*member;
   };
 }
+
+Getter val(double Metrics::*member) {
+  return [member](const EpochRecord& r) -> std::optional<double> {
+    if (!r.validated) return std::nullopt;
+    return r.val.*member;
+  };
+}
+
+// The x axis counts epochs from 1, like the files and the logs (evaluation.md).
+double epoch_axis(const EpochRecord& r) { return static_cast<double>(r.epoch + 1); }
 
 std::vector<PanelSpec> panel_specs() {
   std::vector<PanelSpec> specs;
   specs.push_back({"loss", "solid: train, dashed: validation",
                    {{[](const EpochRecord& r) -> std::optional<double> { return r.train_loss; },
                      false},
-                    {val(&ValidationRecord::loss), true}},
+                    {val(&EpochRecord::val_loss), true}},
                    false});
   specs.push_back({"learning rate", "",
                    {{[](const EpochRecord& r) -> std::optional<double> { return r.lr; }, false}},
                    false});
   specs.push_back({"val minADE (m)", "solid: K modes, dashed: 1 mode",
-                   {{val(&ValidationRecord::minade_k), false},
-                    {val(&ValidationRecord::minade_1), true}},
+                   {{val(&Metrics::minade_k), false},
+                    {val(&Metrics::minade_1), true}},
                    true});
   specs.push_back({"val minFDE (m)", "solid: K modes, dashed: 1 mode",
-                   {{val(&ValidationRecord::minfde_k), false},
-                    {val(&ValidationRecord::minfde_1), true}},
+                   {{val(&Metrics::minfde_k), false},
+                    {val(&Metrics::minfde_1), true}},
                    true});
   specs.push_back({"val miss rate", "solid: K modes, dashed: 1 mode",
-                   {{val(&ValidationRecord::mr_k), false}, {val(&ValidationRecord::mr_1), true}},
+                   {{val(&Metrics::mr_k), false}, {val(&Metrics::mr_1), true}},
                    true});
   specs.push_back({"val brier-minFDE (m)", "solid: K modes, dashed: 1 mode",
-                   {{val(&ValidationRecord::brier_fde_k), false},
-                    {val(&ValidationRecord::brier_fde_1), true}},
+                   {{val(&Metrics::brier_fde_k), false},
+                    {val(&Metrics::brier_fde_1), true}},
                    true});
   return specs;
 }
@@ -172,8 +185,8 @@ void draw_panel(cairo_t* cr, const PixelRect& cell, const PanelSpec& spec,
   // Every panel shares the epoch axis of all runs; a little room keeps end markers whole.
   for (const auto& run : runs) {
     for (const auto& record : run.epochs) {
-      x_min = std::min(x_min, static_cast<double>(record.epoch));
-      x_max = std::max(x_max, static_cast<double>(record.epoch));
+      x_min = std::min(x_min, epoch_axis(record));
+      x_max = std::max(x_max, epoch_axis(record));
     }
   }
   if (x_max - x_min < 1.0) {
@@ -259,7 +272,7 @@ void draw_panel(cairo_t* cr, const PixelRect& cell, const PanelSpec& spec,
           pen_down = false;  // a gap where the value is NaN (null in the file)
           continue;
         }
-        const double u = to_u(static_cast<double>(record.epoch));
+        const double u = to_u(epoch_axis(record));
         const double v = to_v(*value);
         if (pen_down) {
           cairo_line_to(cr, u, v);
@@ -274,7 +287,7 @@ void draw_panel(cairo_t* cr, const PixelRect& cell, const PanelSpec& spec,
         for (const auto& record : run.epochs) {
           const auto value = series.get(record);
           if (!value || !std::isfinite(*value)) continue;
-          cairo_arc(cr, to_u(static_cast<double>(record.epoch)), to_v(*value), 2.2 * ui, 0.0,
+          cairo_arc(cr, to_u(epoch_axis(record)), to_v(*value), 2.2 * ui, 0.0,
                     2.0 * std::numbers::pi);
           cairo_fill(cr);
         }
@@ -291,7 +304,7 @@ void draw_panel(cairo_t* cr, const PixelRect& cell, const PanelSpec& spec,
         const EpochRecord& record = *best;
         const auto value = spec.series.front().get(record);
         if (!value || !std::isfinite(*value)) continue;
-        const double u = to_u(static_cast<double>(record.epoch));
+        const double u = to_u(epoch_axis(record));
         const double v = to_v(*value);
         cairo_arc(cr, u, v, 5.0 * ui, 0.0, 2.0 * std::numbers::pi);
         set_source(cr, rgb_hex(0xffffff));
