@@ -3,8 +3,9 @@ jp_embed_configs(${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp ${PROJECT_SOUR
 jp_add_library(train
   SOURCES ${CMAKE_CURRENT_BINARY_DIR}/embedded_configs.cpp embedded_config_lookup.cpp
           train_config.cpp optimizer_state.cpp adam_step.cpp warm_start.cpp lr_schedule.cpp
-          simpl_evaluator.cpp communicator.cpp trainer.cpp
-  PUBLIC_DEPS jp::models jp::serialize jp::losses jp::data
+          simpl_evaluator.cpp communicator.cpp epoch_sums.cpp step_plan.cpp run_folder.cpp
+          trainer_setup.cpp trainer.cpp
+  PUBLIC_DEPS jp::models jp::serialize jp::losses jp::data jp::eval
   PRIVATE_DEPS nlohmann_json::nlohmann_json
   TORCH)
 # The NCCL process group exists only in a CUDA LibTorch (Debian's is CPU-only).

@@ -17,6 +17,11 @@
 // several ranks share them (tests/cli/distributed_test.cpp). Validation batches are dealt out
 // round-robin and their sums reduced, so every rank sees the metrics of the whole split. Only
 // rank 0 writes the run folder (config, metrics, checkpoints).
+//
+// The parts: step_plan.h (which scenes, slots and ranks make a step; the seeds), epoch_sums.h
+// (the loss and validation sums, reduced as one flat tensor), run_folder.h (config.yaml, the
+// metrics files of eval/run_record.h, checkpoint paths, resume checks); trainer_setup.cpp builds
+// a Trainer, trainer.cpp runs the loop.
 #pragma once
 
 #include <cstdint>
@@ -27,33 +32,17 @@
 #include <vector>
 
 #include "jp/core/status.h"
-#include "jp/data/scene_dataset.h"
+#include "jp/eval/run_record.h"
 #include "jp/models/motion_model.h"
 #include "jp/train/communicator.h"
-#include "jp/train/simpl_evaluator.h"
+#include "jp/train/run_folder.h"
+#include "jp/train/step_plan.h"
 #include "jp/train/train_config.h"
 
 namespace jp::train {
 
-inline constexpr char kLastCheckpointName[] = "last.ckpt";
-inline constexpr char kBestCheckpointName[] = "best.ckpt";
-inline constexpr char kMetricsJsonlName[] = "metrics.jsonl";
-inline constexpr char kMetricsCsvName[] = "metrics.csv";
-inline constexpr char kConfigName[] = "config.yaml";
-
-struct EpochRecord {
-  int64_t epoch = 0;  // 0-based
-  double lr = 0;
-  double train_loss = 0, train_cls = 0, train_reg = 0, train_yaw = 0;  // means over batches
-  double train_kl = 0;  // beta * KL (ELBO runs)
-  int64_t train_scenes = 0;
-  double train_seconds = 0;
-  bool validated = false;
-  double val_loss = 0, val_cls = 0, val_reg = 0, val_yaw = 0;  // means over scenes
-  double val_kl = 0;
-  SimplEvalMetrics val;
-  bool best = false;  // best validation brier_fde_k so far
-};
+// One epoch of the run, as metrics.jsonl holds it (eval/run_record.h; epochs 0-based here).
+using EpochRecord = eval::RunRecord;
 
 struct TrainSummary {
   int64_t first_epoch = 0;      // where this call started (after a resume: > 0)
@@ -61,10 +50,6 @@ struct TrainSummary {
   std::vector<EpochRecord> history;  // every completed epoch, including those before a resume
   std::optional<int64_t> best_epoch;
 };
-
-// The seeded batch order of an epoch: a permutation of [0, n) (Fisher-Yates driven by
-// splitmix64(seed, epoch)); identical on every platform and every rank.
-std::vector<int64_t> epoch_permutation(int64_t n, uint64_t seed, int64_t epoch);
 
 class Trainer {
  public:
@@ -99,16 +84,15 @@ class Trainer {
                                                          bool resume,
                                                          std::shared_ptr<Communicator> comm);
   bool is_rank0() const;
-  Status reduce_gradients(torch::Tensor* loss_terms);
+  Status reduce_gradients(torch::Tensor* step_sums);
   Expected<EpochRecord> train_epoch(int64_t epoch);
   Status validate(EpochRecord* record);
   Status save(const std::filesystem::path& path, int64_t epochs_done);
-  Status write_metrics() const;
 
-  struct State;
+  struct State;  // trainer_state.h
   std::unique_ptr<State> state_;
   TrainConfig config_;
-  std::filesystem::path run_dir_;
+  RunFolder folder_;
   TrainSummary summary_;
 };
 
