@@ -100,7 +100,8 @@ class Trainer {
 // the weights); the error names the file and the first mismatch. Cheap next to training.
 Status check_warm_start(const TrainConfig& config);
 
-// Reads metrics.jsonl of a run folder (plot-run, resume).
+// Reads metrics.jsonl of a run folder (RunFolder::read_metrics; plot-run reads it through
+// render/run_history.h, with the same codec).
 Expected<std::vector<EpochRecord>> read_metrics(const std::filesystem::path& run_dir);
 
 }  // namespace jp::train
