@@ -144,7 +144,8 @@ FieldRef<std::string> ConfigRegistry::add(std::string key, std::string help, std
   return FieldRef<std::string>(*this, value);
 }
 
-FieldRef<std::vector<double>> ConfigRegistry::add(std::string key, std::string help, std::vector<double>* value) {
+FieldRef<std::vector<double>> ConfigRegistry::add(std::string key, std::string help,
+                                                  std::vector<double>* value) {
   fields_.push_back({std::move(key), std::move(help),
                      [value](std::string_view text) -> Status {
                        std::string t = trim_blanks(text);

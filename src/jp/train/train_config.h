@@ -22,8 +22,8 @@ namespace jp::train {
 
 // The learning-rate schedules (lr_schedule.h): the paper's step, the reference's PolylineLR.
 enum class ScheduleKind { kStep, kPolyline };
-inline constexpr EnumName<ScheduleKind> kScheduleKindNames[] = {{ScheduleKind::kStep, "step"},
-                                                                {ScheduleKind::kPolyline, "polyline"}};
+inline constexpr EnumName<ScheduleKind> kScheduleKindNames[] = {
+    {ScheduleKind::kStep, "step"}, {ScheduleKind::kPolyline, "polyline"}};
 inline const char* to_string(ScheduleKind kind) {
   return enum_name<ScheduleKind>(kScheduleKindNames, kind);
 }
