@@ -64,7 +64,7 @@ bool train_epoch(const std::string& binary, int ranks, int threads, int64_t d, i
              " --set run.epochs=1 --set run.batch_size=" + std::to_string(per_rank_batch) +
              " --set model.d_embed=" + std::to_string(d) +
              (d == 128 ? " --set model.n_scene_layer=4 --set model.n_scene_head=8" : "") +
-             " --threads " + std::to_string(threads);
+             " --threads " + std::to_string(threads) + " --no-val";  // a training set only
   if (shell(command) != 0) return false;
   std::ifstream in(run / "metrics.jsonl");
   std::string line;
