@@ -237,6 +237,11 @@ TEST_F(Workflows, ResumeRefusesACheckpointOfAnotherRun) {
                            " --set run.epochs=2 --set optim.lr=0.5");
   EXPECT_EQ(changed.exit_code, 1);
   EXPECT_NE(changed.err.find("cannot change on resume (optim.lr"), std::string::npos) << changed.err;
+  // The keys a resume may change, listed from the one list resumable_key() reads.
+  EXPECT_NE(changed.err.find("only run.epochs, run.threads, run.device, run.workers, "
+                             "run.val_every, run.val_batch_size, model.fusion_path may"),
+            std::string::npos)
+      << changed.err;
   const auto further = run("train --resume --data " + data() + " --out " + simpl.string() +
                            " --set run.epochs=2");
   EXPECT_EQ(further.exit_code, 0) << further.err;

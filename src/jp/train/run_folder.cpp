@@ -54,9 +54,10 @@ Status RunFolder::check_resume_identity(const TrainConfig& requested,
     }
   }
   if (const std::string diff = first_identity_difference(*stored, requested); !diff.empty()) {
+    std::string may;
+    for (const auto& key : resumable_keys()) may += (may.empty() ? "" : ", ") + key;
     return Error("--resume: the run's configuration cannot change on resume (" + diff +
-                 " in the checkpoint vs requested); only run.epochs, run.threads, run.device, "
-                 "run.val_every, run.val_batch_size and model.fusion_path may");
+                 " in the checkpoint vs requested); only " + may + " may");
   }
   return {};
 }

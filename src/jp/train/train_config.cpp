@@ -1,5 +1,6 @@
 #include "jp/train/train_config.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "jp/av2/types.h"
@@ -178,10 +179,17 @@ Expected<TrainConfig> load_train_config_text(const std::string& text, const std:
   return config;
 }
 
+const std::vector<std::string>& resumable_keys() {
+  static const std::vector<std::string> keys = {"run.epochs",   "run.threads",
+                                                "run.device",   "run.workers",
+                                                "run.val_every", "run.val_batch_size",
+                                                "model.fusion_path"};
+  return keys;
+}
+
 bool resumable_key(const std::string& key) {
-  return key == "run.epochs" || key == "run.threads" || key == "run.device" ||
-         key == "run.workers" || key == "run.val_every" || key == "run.val_batch_size" ||
-         key == "model.fusion_path";
+  const auto& keys = resumable_keys();
+  return std::find(keys.begin(), keys.end(), key) != keys.end();
 }
 
 namespace {

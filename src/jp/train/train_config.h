@@ -113,6 +113,7 @@ std::string dump_train_config(const TrainConfig& config);
 // Keys a resumed run may change (--set on --resume): how long and where it runs, how it
 // validates. Every other key defines the run (model, loss, optimizer, data, seed, batches).
 bool resumable_key(const std::string& key);
+const std::vector<std::string>& resumable_keys();
 // The first key outside resumable_key() whose values differ, as "key: a vs b"; empty when the
 // two configurations define the same run.
 std::string first_identity_difference(const TrainConfig& a, const TrainConfig& b);
