@@ -103,6 +103,20 @@ std::string read_value(const json& value, const char* key, bool* out) {
 
 }  // namespace
 
+void ValidationMetrics::merge(const ValidationMetrics& other) {
+  const int64_t total = num_scenes + other.num_scenes;
+  if (total == 0) return;
+  const double a = static_cast<double>(num_scenes) / static_cast<double>(total);
+  const double b = 1.0 - a;
+  for (double ValidationMetrics::*field :
+       {&ValidationMetrics::minade_1, &ValidationMetrics::minfde_1, &ValidationMetrics::mr_1,
+        &ValidationMetrics::brier_fde_1, &ValidationMetrics::minade_k, &ValidationMetrics::minfde_k,
+        &ValidationMetrics::mr_k, &ValidationMetrics::brier_fde_k}) {
+    this->*field = a * (this->*field) + b * (other.*field);
+  }
+  num_scenes = total;
+}
+
 std::string to_json_line(const RunRecord& record) {
   nlohmann::ordered_json j;
   for (const Field& field : kFields) {

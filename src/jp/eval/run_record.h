@@ -25,7 +25,10 @@ inline constexpr char kMetricsCsvName[] = "metrics.csv";
 struct ValidationMetrics {
   double minade_1 = 0, minfde_1 = 0, mr_1 = 0, brier_fde_1 = 0;  // m, m, ratio, m
   double minade_k = 0, minfde_k = 0, mr_k = 0, brier_fde_k = 0;
-  int64_t num_scenes = 0;
+  int64_t num_scenes = 0;  // scenes averaged (the metrics are means over them)
+
+  // Scene-count-weighted merge of two means (the exact mean over all scenes, like evaluation.py).
+  void merge(const ValidationMetrics& other);
 };
 
 struct RunRecord {

@@ -150,11 +150,7 @@ ValidationSums ValidationSums::of_batch(const LossSums& mean_terms, int64_t scen
   out.loss = mean_terms.scaled(w);
   out.scenes = w;
   const double mw = static_cast<double>(metrics.num_scenes);
-  const eval::ValidationMetrics means = {
-      metrics.minade_1,    metrics.minfde_1,    metrics.mr_1,
-      metrics.brier_fde_1, metrics.minade_k,    metrics.minfde_k,
-      metrics.mr_k,        metrics.brier_fde_k, metrics.num_scenes};
-  for (const auto field : kMetricFields) out.metric_sums.*field = means.*field * mw;
+  for (const auto field : kMetricFields) out.metric_sums.*field = metrics.*field * mw;
   out.metric_scenes = mw;
   return out;
 }

@@ -11,23 +11,6 @@
 
 namespace jp::train {
 
-void SimplEvalMetrics::merge(const SimplEvalMetrics& other) {
-  const int64_t total = num_scenes + other.num_scenes;
-  if (total == 0) return;
-  const double a = static_cast<double>(num_scenes) / static_cast<double>(total);
-  const double b = 1.0 - a;
-  auto mix = [&](double& x, double y) { x = a * x + b * y; };
-  mix(minade_1, other.minade_1);
-  mix(minfde_1, other.minfde_1);
-  mix(mr_1, other.mr_1);
-  mix(brier_fde_1, other.brier_fde_1);
-  mix(minade_k, other.minade_k);
-  mix(minfde_k, other.minfde_k);
-  mix(mr_k, other.mr_k);
-  mix(brier_fde_k, other.brier_fde_k);
-  num_scenes = total;
-}
-
 namespace {
 
 struct FocalScores {

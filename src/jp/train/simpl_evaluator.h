@@ -9,18 +9,13 @@
 #include <cstdint>
 
 #include "jp/data/scene_targets.h"
+#include "jp/eval/run_record.h"
 #include "jp/models/model_output.h"
 
 namespace jp::train {
 
-struct SimplEvalMetrics {
-  double minade_1 = 0, minfde_1 = 0, mr_1 = 0, brier_fde_1 = 0;
-  double minade_k = 0, minfde_k = 0, mr_k = 0, brier_fde_k = 0;
-  int64_t num_scenes = 0;  // scenes averaged (the metrics are means over them)
-
-  // Scene-count-weighted merge of two means (the exact mean over all scenes, like evaluation.py).
-  void merge(const SimplEvalMetrics& other);
-};
+// The evaluator's numbers are the record's validation metrics (eval/run_record.h).
+using SimplEvalMetrics = eval::ValidationMetrics;
 
 struct SimplEvaluatorOptions {
   int64_t k = 6;             // modes kept for the *_k metrics (top by probability)
