@@ -22,13 +22,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_device.h"
 #include "jp/eval/timing_fit.h"
 #include "jp/joint/recombination.h"
 #include "jp/losses/training_loss.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
-#include "bench_device.h"
 #include "random_targets.h"
 
 namespace {
@@ -48,8 +48,8 @@ std::shared_ptr<jp::models::MotionModelImpl>& model(int index) {
       if (i == 4) spec.kind = jp::models::ModelKind::kCvae;
       torch::manual_seed(0);
       auto m = jp::models::make_model(spec);
-      m->eval();
       m->to(jp::bench::device());
+      m->prepare_inference();
       out.push_back(m);
     }
     return out;
@@ -141,8 +141,8 @@ jp::data::SceneTargets random_targets(int64_t na) {
 void BM_PaperModelTrain(benchmark::State& state) {
   jp::models::set_num_threads(1);
   const int index = static_cast<int>(state.range(0));
-  const auto path = state.range(1) == 1 ? jp::models::FusionPath::kFactorized
-                                        : jp::models::FusionPath::kFused;
+  const auto path =
+      state.range(1) == 1 ? jp::models::FusionPath::kFactorized : jp::models::FusionPath::kFused;
   jp::models::ModelConfig spec;
   spec.fusion_path = path;
   if (index == 2) spec.decoder = jp::models::DecoderKind::kMultiMlp;
@@ -181,7 +181,8 @@ void train_grid(benchmark::internal::Benchmark* b) {
 
 void grid(benchmark::internal::Benchmark* b) {
   for (int64_t m = 0; m < 5; ++m) {
-    for (const auto& [na, nl] : std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}}) {
+    for (const auto& [na, nl] :
+         std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}}) {
       b->Args({m, na, nl});
     }
   }

@@ -28,12 +28,12 @@
 #include <string>
 #include <vector>
 
+#include "bench_device.h"
 #include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/serialize/format/torch_archive.h"
 #include "jp/serialize/tensor_value.h"
-#include "bench_device.h"
 
 #ifndef JP_SOURCE_DIR
 #error "JP_SOURCE_DIR must be defined by the build"
@@ -52,8 +52,8 @@ jp::models::SimplModel& model() {
   static jp::models::SimplModel instance = [] {
     torch::manual_seed(0);
     jp::models::SimplModel m;
-    m->eval();
     m->to(jp::bench::device());
+    m->prepare_inference();
     return m;
   }();
   return instance;
@@ -162,14 +162,15 @@ void run_interleaved(benchmark::State& state, const jp::data::SceneBatch& batch,
 
 // simpl-spec.md §9 Table 1, column 1/1 (median ms; 2-vCPU Xeon SkylakeX, torch 1.13).
 const std::map<std::pair<int64_t, int64_t>, double> kReferenceGridMs = {
-    {{16, 64}, 96},   {{16, 128}, 315}, {{16, 256}, 1557}, {{32, 64}, 128},  {{32, 128}, 424},
+    {{16, 64}, 96},    {{16, 128}, 315}, {{16, 256}, 1557}, {{32, 64}, 128},   {{32, 128}, 424},
     {{32, 256}, 1667}, {{64, 64}, 226},  {{64, 128}, 601},  {{64, 256}, 2156},
 };
 
-// docs/simpl-spec.md §9 Table 3 column (c) forward (median ms, same machine type), by scenario id prefix.
+// docs/simpl-spec.md §9 Table 3 column (c) forward (median ms, same machine type), by scenario id
+// prefix.
 const std::map<std::string, double> kReferenceSceneMs = {
-    {"08a8b0c9", 69.01},  {"0a0a2bb7", 182.20}, {"0a0af725", 654.53}, {"0a1e6f0a", 189.03},
-    {"194e339a", 96.25},  {"24520ce8", 206.01}, {"624a047f", 187.45}, {"7f0ffcc2", 308.47},
+    {"08a8b0c9", 69.01}, {"0a0a2bb7", 182.20}, {"0a0af725", 654.53}, {"0a1e6f0a", 189.03},
+    {"194e339a", 96.25}, {"24520ce8", 206.01}, {"624a047f", 187.45}, {"7f0ffcc2", 308.47},
 };
 
 const char* path_name(FusionPath path) { return jp::models::to_string(path); }
@@ -271,23 +272,22 @@ void register_batches() {
     for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {32, 128}, {64, 256}}) {
       const std::string name = "BM_SimplForwardBatch/" + std::to_string(b) + "/" +
                                std::to_string(na) + "/" + std::to_string(nl);
-      benchmark::RegisterBenchmark(name.c_str(),
-                                   [b, na = na, nl = nl](benchmark::State& state) {
-                                     c10::InferenceMode guard;
-                                     const auto batch = batch_of(b, na, nl);
-                                     model()->set_fusion_path(FusionPath::kFused);
-                                     for (int warm = 0; warm < 2; ++warm) model()->forward(batch);
-                                     jp::bench::sync();
-                                     for (auto _ : state) {
-                                       benchmark::DoNotOptimize(
-                                           model()->forward(batch).trajectories.data_ptr());
-                                       jp::bench::sync();
-                                     }
-                                     state.counters["ms_per_scene"] = benchmark::Counter(
-                                         static_cast<double>(b) * 1e-3,
-                                         benchmark::Counter::kIsIterationInvariantRate |
-                                             benchmark::Counter::kInvert);
-                                   })
+      benchmark::RegisterBenchmark(
+          name.c_str(),
+          [b, na = na, nl = nl](benchmark::State& state) {
+            c10::InferenceMode guard;
+            const auto batch = batch_of(b, na, nl);
+            model()->set_fusion_path(FusionPath::kFused);
+            for (int warm = 0; warm < 2; ++warm) model()->forward(batch);
+            jp::bench::sync();
+            for (auto _ : state) {
+              benchmark::DoNotOptimize(model()->forward(batch).trajectories.data_ptr());
+              jp::bench::sync();
+            }
+            state.counters["ms_per_scene"] = benchmark::Counter(
+                static_cast<double>(b) * 1e-3,
+                benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+          })
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
     }
@@ -314,7 +314,7 @@ void register_threads() {
   }
 }
 
-// The fused forward with the packed kernels of each ISA this CPU has (kernels::set_active_isa):
+// The fused forward with the packed kernels of each ISA this CPU has (prepare_inference(isa)):
 // what a CPU without AVX-512 would run, on this one.
 void register_isas() {
   using jp::models::kernels::KernelIsa;
@@ -322,14 +322,14 @@ void register_isas() {
     if (!jp::models::kernels::isa_supported(isa)) continue;
     for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {64, 64}}) {
       const std::string name = std::string("BM_SimplForwardIsa/") +
-                               jp::models::kernels::isa_name(isa) + "/" + std::to_string(na) +
-                               "/" + std::to_string(nl);
+                               jp::models::kernels::isa_name(isa) + "/" + std::to_string(na) + "/" +
+                               std::to_string(nl);
       benchmark::RegisterBenchmark(name.c_str(),
                                    [isa, na = na, nl = nl](benchmark::State& state) {
-                                     jp::models::kernels::set_active_isa(isa);
+                                     model()->prepare_inference(isa);
                                      run_forward(state, grid_scene(na, nl), FusionPath::kFused,
                                                  kReferenceGridMs.at({na, nl}));
-                                     jp::models::kernels::reset_active_isa();
+                                     model()->prepare_inference();
                                    })
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime();
@@ -364,10 +364,9 @@ void register_scenes() {
     const auto ref = kReferenceSceneMs.find(id);
     const double ref_ms = ref == kReferenceSceneMs.end() ? 0.0 : ref->second;
     const std::string vs_name = "BM_SimplForwardVsReferencePath/scene/" + id;
-    benchmark::RegisterBenchmark(vs_name.c_str(),
-                                 [batch, ref_ms](benchmark::State& state) {
-                                   run_interleaved(state, batch, ref_ms);
-                                 })
+    benchmark::RegisterBenchmark(
+        vs_name.c_str(),
+        [batch, ref_ms](benchmark::State& state) { run_interleaved(state, batch, ref_ms); })
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
     for (auto path : {FusionPath::kFused, FusionPath::kReference}) {

@@ -31,13 +31,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_device.h"
 #include "jp/data/batch_loader.h"
 #include "jp/joint/recombination.h"
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
-#include "bench_device.h"
 #include "random_targets.h"
 #include "shared_scenes.h"
 
@@ -85,8 +85,8 @@ void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
 
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
 // and reports the time split forward (with the loss) / backward / Adam, ms per step.
-void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na,
-                     int64_t nl, int threads = 1) {
+void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na, int64_t nl,
+                     int threads = 1) {
   jp::models::set_num_threads(threads);
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
@@ -207,8 +207,7 @@ void BM_TrainStepPath(benchmark::State& state) {
   const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
                     : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
                                           : jp::models::FusionPath::kFused;
-  run_train_steps(state, path, state.range(1), state.range(2),
-                  static_cast<int>(state.range(3)));
+  run_train_steps(state, path, state.range(1), state.range(2), static_cast<int>(state.range(3)));
   jp::models::set_num_threads(1);
   state.SetLabel(jp::models::to_string(path));
 }
@@ -236,8 +235,7 @@ struct RealBatch {
 const RealBatch& real_batch() {
   static const RealBatch real = [] {
     RealBatch out;
-    static const jp::bench::SharedScenes shared =
-        jp::bench::load_shared_scenes("jp-bench-real");
+    static const jp::bench::SharedScenes shared = jp::bench::load_shared_scenes("jp-bench-real");
     if (!shared.error.empty()) {
       out.error = "shared scenes: " + shared.error + " (set JP_SHARED_DIR)";
       return out;
@@ -295,7 +293,7 @@ void BM_TrainStepReal(benchmark::State& state) {
   jp::models::set_num_threads(static_cast<int>(state.range(1)));
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
-  model->eval();
+  model->eval();  // no dropout: the steps are deterministic
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
   const auto inputs = real.batch->inputs.to(jp::bench::device());
@@ -330,8 +328,8 @@ void BM_ForwardReal(benchmark::State& state) {
   jp::models::set_num_threads(1);
   torch::manual_seed(0);
   jp::models::SimplModel model;
-  model->eval();
   model->to(jp::bench::device());
+  model->prepare_inference();
   const auto inputs = real.batch->inputs.to(jp::bench::device());
   c10::InferenceMode inference;
   for (auto _ : state) {
@@ -366,8 +364,8 @@ void BM_ForwardFused(benchmark::State& state) {
   const int64_t na = state.range(0), nl = state.range(1);
   torch::manual_seed(0);
   jp::models::SimplModel model;
-  model->eval();
   model->to(jp::bench::device());
+  model->prepare_inference();
   const auto batch = random_scene(na, nl);
   c10::InferenceMode inference;
   for (auto _ : state) {
@@ -389,8 +387,8 @@ void BM_ForwardVsRecombine(benchmark::State& state) {
   torch::manual_seed(0);
   static jp::models::SimplModel model = [] {
     jp::models::SimplModel m;
-    m->eval();
     m->to(jp::bench::device());
+    m->prepare_inference();
     return m;
   }();
   const auto batch = random_scene(na, 128);
@@ -399,7 +397,8 @@ void BM_ForwardVsRecombine(benchmark::State& state) {
   std::vector<double> probs(static_cast<size_t>(na * 6));
   for (int64_t a = 0; a < na; ++a) {
     double sum = 0;
-    for (int k = 0; k < 6; ++k) sum += probs[static_cast<size_t>(a * 6 + k)] = std::uniform_real_distribution<>(0.01, 1)(rng);
+    for (int k = 0; k < 6; ++k)
+      sum += probs[static_cast<size_t>(a * 6 + k)] = std::uniform_real_distribution<>(0.01, 1)(rng);
     for (int k = 0; k < 6; ++k) probs[static_cast<size_t>(a * 6 + k)] /= sum;
   }
   double recombine_s = 0;
@@ -419,9 +418,14 @@ void BM_ForwardVsRecombine(benchmark::State& state) {
   const double recombine_us = recombine_s / static_cast<double>(runs) * 1e6;
   state.counters["recombine_us"] = recombine_us;
 }
-BENCHMARK(BM_ForwardVsRecombine)->Arg(2)->Arg(10)->Arg(30)->Arg(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ForwardVsRecombine)
+    ->Arg(2)
+    ->Arg(10)
+    ->Arg(30)
+    ->Arg(60)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
 int main(int argc, char** argv) { return jp::bench::run_benchmarks(argc, argv); }
-

@@ -96,6 +96,10 @@ TEST(ActorNetKernelsTest, Res1dAndConvBlockMatchAten) {
     Conv1dBlock lateral(Conv1dBlockOptions(cin, cout).stride(stride).activation(true));
     perturb(*block, 1);
     perturb(*lateral, 2);
+    // The kernels need packed weights: none before prepare_inference, none after train().
+    EXPECT_FALSE(block->channels_last_applicable());
+    prepare_inference(*block);
+    prepare_inference(*lateral);
     ASSERT_TRUE(block->channels_last_applicable());
     ASSERT_TRUE(lateral->channels_last_applicable());
     for (int64_t length : {1, 7, 12}) {
@@ -120,7 +124,7 @@ TEST(ActorNetKernelsTest, KernelsEqualAtenPath) {
            {14, 128, 4, 48}, {14, 128, 4, 8}, {6, 32, 3, 60}, {3, 24, 1, 5}}) {
     ActorNet net(ActorNetOptions().in_channels(channels).hidden_size(hidden).n_fpn_scale(scales));
     perturb(*net, 3);
-    net->eval();
+    prepare_inference(*net);
     for (int64_t batch : {1, 3, 17}) {
       SCOPED_TRACE(std::to_string(channels) + "/" + std::to_string(hidden) + "/" +
                    std::to_string(scales) + " L" + std::to_string(length) + " B" +
@@ -170,8 +174,12 @@ TEST(ActorNetKernelsTest, GradientsUseTheAtenPath) {
   EXPECT_GT(weight.grad().abs().sum().item<double>(), 0.0);
   {
     torch::NoGradGuard no_grad;
+    EXPECT_FALSE(net->kernels_applicable(x));  // not prepared
+    prepare_inference(*net);
     EXPECT_TRUE(net->kernels_applicable(x));
     EXPECT_LT(max_abs_diff(net(x), out.detach()), 1e-5 * (1 + out.abs().max().item<double>()));
+    net->train();  // drops the packs
+    EXPECT_FALSE(net->kernels_applicable(x));
   }
   // Off the kernels' domain: float64 runs the ATen modules.
   torch::NoGradGuard no_grad;

@@ -45,8 +45,8 @@ data::SceneTargets make_targets(const data::SceneBatch& batch, int64_t steps = 6
   data::SceneTargets t;
   const int64_t m = batch.actors.size(0);
   auto s = torch::arange(1, steps + 1, torch::kFloat32) * 0.5;
-  t.pos_fut = torch::stack({s, 0.1 * s}, -1).unsqueeze(0).repeat({m, 1, 1}) +
-              torch::randn({m, 1, 2});
+  t.pos_fut =
+      torch::stack({s, 0.1 * s}, -1).unsqueeze(0).repeat({m, 1, 1}) + torch::randn({m, 1, 2});
   t.has_fut = torch::ones({m, steps}, torch::kBool);
   if (m > 1) t.has_fut[1].narrow(0, 30, 30).fill_(false);
   t.train_mask = torch::ones({m}, torch::kBool);
@@ -60,7 +60,7 @@ TEST_P(AllModels, OutputShapesForSeveralScenesAndModes) {
   const auto [kind, decoder] = GetParam();
   for (const int64_t modes : {1, 3, 6}) {
     auto model = make(kind, decoder, modes);
-    model->eval();
+    model->prepare_inference();
     torch::NoGradGuard no_grad;
     const auto batch = jp::testing::random_batch({{3, 10}, {1, 4}, {7, 25}}, 11);
     const auto out = model->forward(batch);
@@ -82,16 +82,16 @@ TEST_P(AllModels, OutputShapesForSeveralScenesAndModes) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Kinds, AllModels,
-    ::testing::Values(std::pair{ModelKind::kSimpl, DecoderKind::kMlp},
-                      std::pair{ModelKind::kSimpl, DecoderKind::kMultiMlp},
-                      std::pair{ModelKind::kSimpl, DecoderKind::kAnchorTransformer},
-                      std::pair{ModelKind::kCvae, DecoderKind::kMlp}));
+INSTANTIATE_TEST_SUITE_P(Kinds, AllModels,
+                         ::testing::Values(std::pair{ModelKind::kSimpl, DecoderKind::kMlp},
+                                           std::pair{ModelKind::kSimpl, DecoderKind::kMultiMlp},
+                                           std::pair{ModelKind::kSimpl,
+                                                     DecoderKind::kAnchorTransformer},
+                                           std::pair{ModelKind::kCvae, DecoderKind::kMlp}));
 
 TEST(SceneScores, AreTheSoftmaxOfTheMeanActorLogits) {
   auto model = make(ModelKind::kSimpl, DecoderKind::kMultiMlp, 4);
-  model->eval();
+  model->prepare_inference();
   torch::NoGradGuard no_grad;
   const auto out = model->forward(jp::testing::random_batch({{3, 6}, {2, 5}}, 2));
   // log-probs differ from logits by a per-actor constant, which the softmax removes.
@@ -99,7 +99,8 @@ TEST(SceneScores, AreTheSoftmaxOfTheMeanActorLogits) {
   EXPECT_LT(jp::testing::max_abs_diff(mean_log.softmax(1), out.scene_probs), 1e-5);
   const auto per_actor = with_scene_probs_per_actor(out);
   EXPECT_LT(jp::testing::max_abs_diff(per_actor.probs.narrow(0, 3, 2),
-                                      out.scene_probs.narrow(0, 1, 1).expand({2, 4})), 0.0 + 1e-7);
+                                      out.scene_probs.narrow(0, 1, 1).expand({2, 4})),
+            0.0 + 1e-7);
 }
 
 TEST(MultiMlpDecoder, HeadsHaveSeparateWeights) {
@@ -113,12 +114,14 @@ TEST(MultiMlpDecoder, HeadsHaveSeparateWeights) {
   enc.num_actors = {5};
   const auto out = decoder->forward(enc);
   // Modes differ although every head reads the same token.
-  EXPECT_GT(jp::testing::max_abs_diff(out.trajectories.select(1, 0), out.trajectories.select(1, 1)), 1e-4);
+  EXPECT_GT(jp::testing::max_abs_diff(out.trajectories.select(1, 0), out.trajectories.select(1, 1)),
+            1e-4);
   // A loss on mode 2 only reaches head 2.
   out.trajectories.select(1, 2).sum().backward();
   for (const auto& item : decoder->named_parameters()) {
     const bool head2 = item.key().rfind("heads.2.", 0) == 0;
-    const double g = item.value().grad().defined() ? item.value().grad().abs().sum().item<double>() : 0.0;
+    const double g =
+        item.value().grad().defined() ? item.value().grad().abs().sum().item<double>() : 0.0;
     if (head2 && item.key().find("cls") == std::string::npos) {
       EXPECT_GT(g, 0.0) << item.key();
     } else if (!head2) {
@@ -131,7 +134,7 @@ TEST(AnchorTransformerDecoder, ModesAttendToEachOtherButNotToOtherScenes) {
   torch::manual_seed(4);
   AnchorTransformerDecoder decoder(
       AnchorTransformerOptions().d_embed(16).num_modes(4).num_heads(2).d_ffn(32).dropout(0.0));
-  decoder->eval();
+  prepare_inference(*decoder);
   torch::NoGradGuard no_grad;
   EncoderOutput enc;
   enc.actors = torch::randn({7, 16});
@@ -144,8 +147,10 @@ TEST(AnchorTransformerDecoder, ModesAttendToEachOtherButNotToOtherScenes) {
   const auto moved = decoder->forward(enc);
   decoder->anchors[0] -= 1.0;
   for (int64_t k = 1; k < 4; ++k) {
-    EXPECT_GT(jp::testing::max_abs_diff(moved.trajectories.select(1, k),
-                                        base.trajectories.select(1, k)), 1e-5) << "mode " << k;
+    EXPECT_GT(
+        jp::testing::max_abs_diff(moved.trajectories.select(1, k), base.trajectories.select(1, k)),
+        1e-5)
+        << "mode " << k;
   }
   // Changing an actor of scene 1 changes the other actors of scene 1 (cross-attention) but not
   // scene 0 (up to float rounding of the batched products: a leak would be of order 0.1).
@@ -154,11 +159,12 @@ TEST(AnchorTransformerDecoder, ModesAttendToEachOtherButNotToOtherScenes) {
   changed.actors[5] += 2.0;
   const auto other = decoder->forward(changed);
   EXPECT_LT(jp::testing::max_abs_diff(other.trajectories.narrow(0, 0, 3),
-                                      base.trajectories.narrow(0, 0, 3)), 1e-5);
+                                      base.trajectories.narrow(0, 0, 3)),
+            1e-5);
   EXPECT_GT(jp::testing::max_abs_diff(other.trajectories[3], base.trajectories[3]), 1e-3);
 }
 
-TEST(SftLayer, BatchedCopiesEqualOneCopyAtATime) {
+TEST(SftLayer, CopiesEqualOneCopyAtATime) {
   torch::manual_seed(5);
   SftLayer layer(SftLayerOptions(16, 16).d_ffn(32).n_head(4).dropout(0.0).update_edge(true));
   layer->eval();
@@ -169,7 +175,7 @@ TEST(SftLayer, BatchedCopiesEqualOneCopyAtATime) {
   SftRows rows;
   rows.receivers = 6;
   rows.edge_receivers = 4;
-  const auto batched = layer->forward_batched(node, edge, rows);
+  const auto batched = layer->forward_factorized(node, edge, rows);
   EXPECT_EQ(batched.node.sizes(), torch::IntArrayRef({copies, 6, 16}));
   EXPECT_EQ(batched.edge.sizes(), torch::IntArrayRef({copies, 4, n, 16}));
   for (int64_t c = 0; c < copies; ++c) {
@@ -240,7 +246,7 @@ TEST(Cvae, GradientsReachPriorAndPosteriorThroughTheReparameterisation) {
 
 TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
   auto model = make(ModelKind::kCvae, DecoderKind::kMlp);
-  model->eval();
+  model->prepare_inference();
   torch::NoGradGuard no_grad;
   const auto batch = jp::testing::random_batch({{3, 6}, {2, 4}}, 8);
   ForwardOptions opts;
@@ -250,12 +256,15 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
   const auto a = model->forward(batch, opts);
   torch::manual_seed(2);
   const auto b = model->forward(batch, opts);
-  EXPECT_EQ(jp::testing::max_abs_diff(a.trajectories.select(1, 0), b.trajectories.select(1, 0)), 0.0);
-  EXPECT_GT(jp::testing::max_abs_diff(a.trajectories.select(1, 1), b.trajectories.select(1, 1)), 1e-6);
+  EXPECT_EQ(jp::testing::max_abs_diff(a.trajectories.select(1, 0), b.trajectories.select(1, 0)),
+            0.0);
+  EXPECT_GT(jp::testing::max_abs_diff(a.trajectories.select(1, 1), b.trajectories.select(1, 1)),
+            1e-6);
   opts.mean_first = false;
   torch::manual_seed(1);
   const auto c = model->forward(batch, opts);
-  EXPECT_GT(jp::testing::max_abs_diff(a.trajectories.select(1, 0), c.trajectories.select(1, 0)), 1e-6);
+  EXPECT_GT(jp::testing::max_abs_diff(a.trajectories.select(1, 0), c.trajectories.select(1, 0)),
+            1e-6);
   for (const int64_t k : {1, 2, 10}) {
     ForwardOptions any;
     any.num_samples = k;
@@ -281,7 +290,9 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
   one.num_samples = 1;
   const auto many = model->forward(batch, five);
   const auto single = model->forward(batch, one);
-  EXPECT_LT(jp::testing::max_abs_diff(many.trajectories.select(1, 0), single.trajectories.select(1, 0)), 1e-5);
+  EXPECT_LT(
+      jp::testing::max_abs_diff(many.trajectories.select(1, 0), single.trajectories.select(1, 0)),
+      1e-5);
 }
 
 // CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
@@ -293,7 +304,7 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
   spec.cvae_sft_layers = 2;  // the first layer updates the edges in place
   torch::manual_seed(3);
   auto model = make_model(spec);
-  model->eval();
+  model->prepare_inference();
   torch::NoGradGuard no_grad;
   const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
   ForwardOptions opts;
@@ -308,7 +319,9 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
   EXPECT_LT(jp::testing::max_abs_diff(fused.trajectories, factorised.trajectories), 1e-4);
   EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
   // Different samples really are decoded differently on both paths.
-  EXPECT_GT(jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)), 1e-4);
+  EXPECT_GT(
+      jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)),
+      1e-4);
 }
 
 // Training on the CPU: the posterior's copy (and the prior) through the fused training path gives
@@ -381,7 +394,8 @@ TEST(Cvae, LearnsAFixedBatch) {
   double first = 0, last = 0;
   for (int step = 0; step < 60; ++step) {
     const auto out = model->forward(batch, options);
-    const auto loss = (out.trajectories - targets.pos_fut.unsqueeze(1)).abs().mean() + 0.05 * out.kl.mean();
+    const auto loss =
+        (out.trajectories - targets.pos_fut.unsqueeze(1)).abs().mean() + 0.05 * out.kl.mean();
     if (step == 0) first = loss.item<double>();
     last = loss.item<double>();
     adam.zero_grad();

@@ -65,7 +65,7 @@ class SimplGoldenTest : public ::testing::Test {
       const auto status = serialize::load_reference_checkpoint(
           golden_dir() / "simpl_av2_random_seed0.ckpt", **model_);
       ASSERT_TRUE(status) << status.message();
-      (*model_)->eval();
+      (*model_)->prepare_inference();
     }
   }
   static SimplModel& model() { return *model_; }
@@ -168,8 +168,8 @@ TEST_F(SimplGoldenTest, OutputsMatchReferenceOnEveryScenario) {
       const double e_par = max_abs_diff(out.control_points, scene.golden.at("out_param"));
       std::printf("golden %s N_a=%3ld N_l=%3ld %-10s cls %.2e reg %.2e vel %.2e param %.2e\n",
                   scene.id.substr(0, 8).c_str(), static_cast<long>(scene.batch.num_actors[0]),
-                  static_cast<long>(scene.batch.num_lanes[0]), to_string(path), e_cls, e_reg,
-                  e_vel, e_par);
+                  static_cast<long>(scene.batch.num_lanes[0]), to_string(path), e_cls, e_reg, e_vel,
+                  e_par);
       EXPECT_LT(e_cls, 1e-4) << scene.id << " " << to_string(path);
       EXPECT_LT(e_reg, 1e-4) << scene.id << " " << to_string(path);
       EXPECT_LT(e_vel, 1e-4) << scene.id << " " << to_string(path);
@@ -287,7 +287,8 @@ TEST_F(SimplGoldenTest, CudaOutputsEqualTheCpusAndTheReference) {
                   scene.id.substr(0, 8).c_str(), to_string(path),
                   max_abs_diff(reg, cpu_out.trajectories),
                   max_abs_diff(reg, scene.golden.at("out_reg")));
-      EXPECT_LT(max_abs_diff(reg, cpu_out.trajectories), 1e-4) << scene.id << " " << to_string(path);
+      EXPECT_LT(max_abs_diff(reg, cpu_out.trajectories), 1e-4)
+          << scene.id << " " << to_string(path);
       EXPECT_LT(max_abs_diff(cls, cpu_out.probs), 1e-4) << scene.id << " " << to_string(path);
       EXPECT_LT(max_abs_diff(reg, scene.golden.at("out_reg")), 1e-4) << scene.id;
       EXPECT_LT(max_abs_diff(cls, scene.golden.at("out_cls")), 1e-4) << scene.id;

@@ -26,7 +26,7 @@ SimplModel make_model(uint64_t seed, SimplOptions options = {}) {
   // biases are exercised too.
   torch::NoGradGuard no_grad;
   for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.05);
-  model->eval();
+  model->prepare_inference();
   return model;
 }
 
@@ -100,16 +100,50 @@ TEST(SimplModelTest, InferenceKernelsOfEveryIsaEqualTheAutogradPath) {
     autograd_out = model->forward(batch);
     ASSERT_TRUE(autograd_out.trajectories.requires_grad());
   }
-  for (auto isa : {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2,
-                   kernels::KernelIsa::kAvx512}) {
+  for (auto isa :
+       {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2, kernels::KernelIsa::kAvx512}) {
     if (!kernels::isa_supported(isa)) continue;
     SCOPED_TRACE(kernels::isa_name(isa));
-    kernels::set_active_isa(isa);
+    model->prepare_inference(isa);
     const auto fused = run(model, batch, FusionPath::kFused);
-    kernels::reset_active_isa();
     EXPECT_LT(diff_outputs(autograd_out, fused).max(), 2e-5);
   }
-  EXPECT_THROW(kernels::set_active_isa(static_cast<kernels::KernelIsa>(99)), std::exception);
+  EXPECT_THROW(model->prepare_inference(static_cast<kernels::KernelIsa>(99)), std::exception);
+}
+
+// prepare_inference packs the kernels' weights into the modules; train() drops them, and a
+// changed weight stops its packs being used. Without packs the fused path runs ATen: same maths.
+TEST(SimplModelTest, PreparedWeightsAreUsedUntilTrainOrAChange) {
+  auto model = make_model(21);  // prepared
+  const int64_t packs = inference_pack_count(*model);
+  EXPECT_GT(packs, 0);
+  const auto batch = random_batch({{5, 17}, {9, 20}}, 3);
+  auto& stack = model->fusion_net->fuse_scene;
+  const auto tokens = torch::randn({22, 128});
+  const auto edge = torch::randn({22, 22, 128});
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(stack->fused_applicable(tokens, edge));
+  EXPECT_TRUE(model->actor_net->kernels_applicable(batch.actors));
+  const auto prepared = run(model, batch, FusionPath::kFused);
+
+  model->train();
+  EXPECT_EQ(inference_pack_count(*model), 0);
+  model->eval();
+  EXPECT_FALSE(stack->fused_applicable(tokens, edge));
+  EXPECT_FALSE(model->actor_net->kernels_applicable(batch.actors));
+  EXPECT_LT(diff_outputs(prepared, run(model, batch, FusionPath::kFused)).max(), 2e-5);
+
+  model->prepare_inference();
+  EXPECT_EQ(inference_pack_count(*model), packs);
+  EXPECT_TRUE(stack->fused_applicable(tokens, edge));
+  // An in-place change of one layer's weight (as load_state_dict makes): that layer leaves the
+  // kernels, and the output follows the new weight.
+  auto weight = model->named_parameters()["fusion_net.fuse_scene.fusion.2.proj_memory.0.weight"];
+  weight.mul_(1.5);
+  EXPECT_FALSE(stack->fused_applicable(tokens, edge));
+  const auto changed = run(model, batch, FusionPath::kFused);
+  EXPECT_GT(diff_outputs(prepared, changed).max(), 1e-3);
+  EXPECT_LT(diff_outputs(changed, run(model, batch, FusionPath::kReference)).max(), 2e-5);
 }
 
 TEST(SimplModelTest, FusedPathIndependentOfTileSize) {
@@ -305,7 +339,7 @@ TEST(SimplModelTest, ConfigurableWidths) {
                        .num_modes(3)
                        .pred_steps(30)
                        .bezier_order(5));
-  model->eval();
+  model->prepare_inference();
   const auto batch = random_batch({{4, 6}}, 15);
   const auto ref = run(model, batch, FusionPath::kReference);
   EXPECT_EQ(ref.trajectories.sizes(), (std::vector<int64_t>{4, 3, 30, 2}));

@@ -14,10 +14,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "jp/av2/dataset.h"
 #include "jp/core/file_util.h"
@@ -27,6 +26,7 @@
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/scene/simpl_scene.h"
 #include "jp/serialize/checkpoint.h"
+#include "jp/train/train_config.h"
 #include "support/run_binary.h"
 #include "support/shared_dir.h"
 
@@ -74,8 +74,8 @@ fs::path tree_of(const std::vector<std::string>& prefixes, const std::string& na
 }
 
 // relative error over all parameters: ||g - g_ref|| / ||g_ref||
-double relative_error(const std::map<std::string, torch::Tensor>& ours,
-                      const StateDict& reference, int64_t* compared) {
+double relative_error(const std::map<std::string, torch::Tensor>& ours, const StateDict& reference,
+                      int64_t* compared) {
   double diff = 0, norm = 0;
   *compared = 0;
   for (const auto& [key, ref] : reference) {
@@ -97,7 +97,8 @@ TEST(TrainingGolden, LossGradientAtTheGoldenWeightsEqualsTheReferenceOnEveryTrai
   for (const char* id : {"194e339a", "08a8b0c9"}) {
     const fs::path dir = scenario_dir(id);
     ASSERT_FALSE(dir.empty()) << id;
-    auto reference = read_state_dict_file(golden() / "training" / (dir.filename().string() + ".pt"));
+    auto reference =
+        read_state_dict_file(golden() / "training" / (dir.filename().string() + ".pt"));
     ASSERT_TRUE(reference) << reference.error();
     double ref_loss = 0;
     for (const auto& [key, t] : *reference) {
@@ -117,8 +118,8 @@ TEST(TrainingGolden, LossGradientAtTheGoldenWeightsEqualsTheReferenceOnEveryTrai
       terms.loss.backward();
       std::map<std::string, torch::Tensor> grads;
       for (const auto& p : model->named_parameters()) {
-        grads[p.key()] = p.value().grad().defined() ? p.value().grad()
-                                                    : torch::zeros_like(p.value());
+        grads[p.key()] =
+            p.value().grad().defined() ? p.value().grad() : torch::zeros_like(p.value());
       }
       int64_t compared = 0;
       const double error = relative_error(grads, *reference, &compared);
@@ -211,8 +212,10 @@ TEST(TrainingGolden, ThirtyFullBatchStepsFollowTheReferenceLossCurve) {
     if (i < 10) worst_first10 = std::max(worst_first10, rel);
     worst = std::max(worst, rel);
   }
-  std::printf("[golden] loss curve: worst relative deviation %.3g (steps 1-10), %.3g (1-30); "
-              "step 30: %.6f vs %.6f\n", worst_first10, worst, ours[29], reference[29]);
+  std::printf(
+      "[golden] loss curve: worst relative deviation %.3g (steps 1-10), %.3g (1-30); "
+      "step 30: %.6f vs %.6f\n",
+      worst_first10, worst, ours[29], reference[29]);
   EXPECT_LT(worst_first10, 0.01);
   EXPECT_LT(worst, 0.05);
 }
@@ -252,15 +255,17 @@ TEST(TrainingGolden, Bf16AutocastFollowsTheFp32CurveOrIsRefusedOnLibTorch1) {
     mean += rel / 30.0;
   }
   const double last = std::abs(low[29] - full[29]) / full[29];
-  std::printf("[golden] bf16 vs fp32 loss curve: relative deviation mean %.3g, steps 1-5 at most "
-              "%.3g, step 30 %.3g (%.6f vs %.6f), worst single step %.3g\n",
-              mean, worst_first5, last, low[29], full[29], worst);
+  std::printf(
+      "[golden] bf16 vs fp32 loss curve: relative deviation mean %.3g, steps 1-5 at most "
+      "%.3g, step 30 %.3g (%.6f vs %.6f), worst single step %.3g\n",
+      mean, worst_first5, last, low[29], full[29], worst);
   EXPECT_LT(worst_first5, 0.02);
   EXPECT_LT(mean, 0.02);
   EXPECT_LT(last, 0.02);
-  EXPECT_NE(jp::testing::read_text_file((bf16_run / "config.yaml").string())
-                .find("precision: \"bf16\""),
-            std::string::npos);
+  // The run records its precision: its config.yaml reads back as bf16.
+  const auto recorded = jp::train::load_train_config((bf16_run / "config.yaml").string(), {});
+  ASSERT_TRUE(recorded.has_value()) << recorded.error();
+  EXPECT_EQ(recorded.value().run.precision, jp::models::Precision::kBf16);
 }
 
 TEST(TrainingGolden, WarmStartsRefuseBadFilesWithOneLineAndNoRunFolder) {
@@ -292,9 +297,9 @@ TEST(TrainingGolden, WarmStartsRefuseBadFilesWithOneLineAndNoRunFolder) {
   };
   for (const auto& c : cases) {
     const fs::path run = dir / "run";
-    const auto r = jp::testing::run_binary(
-        JP_BINARY, "--log-level warn train --config " + config + " --data " + tree.string() +
-                       " --out " + run.string() + " --no-val " + c.args);
+    const auto r = jp::testing::run_binary(JP_BINARY, "--log-level warn train --config " + config +
+                                                          " --data " + tree.string() + " --out " +
+                                                          run.string() + " --no-val " + c.args);
     EXPECT_EQ(r.exit_code, 1) << c.args;
     EXPECT_EQ(jp::testing::count_lines(r.err), 1) << c.args << ": " << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << ": " << r.err;

@@ -10,6 +10,7 @@
 
 #include "jp/data/scene_batch.h"
 #include "jp/data/scene_targets.h"
+#include "jp/models/layers/packed_linear.h"
 #include "jp/models/model_output.h"
 #include "jp/models/simpl_options.h"
 
@@ -40,6 +41,12 @@ class MotionModelImpl : public torch::nn::Module {
   virtual bool generative() const { return false; }
   // How the SFT layers are evaluated (no effect on the maths).
   virtual void set_fusion_path(FusionPath path) = 0;
+  // Eval mode, with the weights packed for the fused CPU inference kernels of `isa`
+  // (layers/packed_linear.h). Without it a forward runs the ATen maths. train() drops the packs;
+  // prepare again after changing the weights.
+  void prepare_inference(kernels::KernelIsa isa = kernels::best_isa()) {
+    models::prepare_inference(*this, isa);
+  }
 };
 
 }  // namespace jp::models

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "jp/core/check.h"
 #include "jp/core/log.h"
 #include "jp/data/collate.h"
-#include "jp/core/check.h"
 #include "jp/models/device.h"
 #include "jp/models/model_config.h"
 #include "jp/models/model_factory.h"
@@ -52,7 +52,7 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
     loaded.description = "SIMPL state dict";
   }
   loaded.model->to(device);
-  loaded.model->eval();
+  loaded.model->prepare_inference();  // eval mode, weights packed once for the CPU kernels
   return loaded;
 }
 
@@ -110,7 +110,8 @@ joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
   const float* traj_data = traj.data_ptr<float>();
 
   std::unordered_map<std::string, int64_t> actor_of;
-  for (int64_t i = 0; i < scene.num_actors(); ++i) actor_of[scene.track_ids[static_cast<size_t>(i)]] = i;
+  for (int64_t i = 0; i < scene.num_actors(); ++i)
+    actor_of[scene.track_ids[static_cast<size_t>(i)]] = i;
 
   joint::MarginalForecast marginal;
   marginal.scenario_id = scenario.scenario_id;
@@ -128,7 +129,8 @@ joint::MarginalForecast to_marginal_forecast(const av2::Scenario& scenario,
       log::warn("{}: scored track {} is not a model actor; constant-velocity forecast",
                 scenario.scenario_id, scored[static_cast<size_t>(a)]->track_id);
       std::vector<double> cv(static_cast<size_t>(steps * 2), 0.0);
-      if (steps == av2::kNumFutureSteps) constant_velocity_track(*scored[static_cast<size_t>(a)], cv.data());
+      if (steps == av2::kNumFutureSteps)
+        constant_velocity_track(*scored[static_cast<size_t>(a)], cv.data());
       for (int64_t k = 0; k < modes; ++k) {
         marginal.probs[static_cast<size_t>(a * modes + k)] = 1.0 / static_cast<double>(modes);
         std::copy(cv.begin(), cv.end(), out + k * steps * 2);
@@ -194,7 +196,8 @@ std::vector<models::ModelOutput> run_model(models::MotionModelImpl& model,
       one.probs = one.probs.to(torch::kCPU).clone();
       one.trajectories = one.trajectories.to(torch::kCPU).clone();
       if (one.velocities.defined()) one.velocities = one.velocities.to(torch::kCPU).clone();
-      if (one.control_points.defined()) one.control_points = one.control_points.to(torch::kCPU).clone();
+      if (one.control_points.defined())
+        one.control_points = one.control_points.to(torch::kCPU).clone();
       if (one.scene_logits.defined()) one.scene_logits = one.scene_logits.to(torch::kCPU).clone();
       if (one.scene_probs.defined()) one.scene_probs = one.scene_probs.to(torch::kCPU).clone();
       out.push_back(std::move(one));

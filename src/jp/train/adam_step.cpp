@@ -88,8 +88,8 @@ void adam_step(torch::optim::Adam& optimizer) {
         update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2, one_b2,
                wd, sqrt_c2, eps, neg_step);
       });
-      // In-place changes through data pointers: bump the version counters, which caches of
-      // packed weights (layers/packed_linear.h) check.
+      // In-place changes through data pointers: bump the version counters, which packed
+      // weights (layers/packed_linear.h) check.
       torch::autograd::impl::bump_version(p);
       torch::autograd::impl::bump_version(state.exp_avg());
       torch::autograd::impl::bump_version(state.exp_avg_sq());

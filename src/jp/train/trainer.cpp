@@ -188,7 +188,7 @@ Expected<EpochRecord> Trainer::train_epoch(int64_t epoch) {
 Status Trainer::validate(EpochRecord* record) {
   auto& s = *state_;
   if (!s.val || s.val_indices.empty()) return {};
-  s.model->eval();
+  s.model->prepare_inference();  // eval mode; the next epoch's train() drops the packs
   torch::NoGradGuard no_grad;
   const auto settings = config_.loss;
   const PassPlan plan =

@@ -2,7 +2,6 @@
 
 #include <torch/torch.h>
 
-
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
 #include "jp/models/precision.h"
@@ -36,21 +35,23 @@ void CvaeOptions::validate() const {
 
 torch::Tensor gaussian_kl(const LatentGaussian& q, const LatentGaussian& p) {
   // KL(N(mq, vq) || N(mp, vp)) = 1/2 sum_d [log vp - log vq + (vq + (mq - mp)^2) / vp - 1].
-  auto term = p.log_var - q.log_var + (q.log_var.exp() + (q.mean - p.mean).pow(2)) / p.log_var.exp() - 1.0;
+  auto term =
+      p.log_var - q.log_var + (q.log_var.exp() + (q.mean - p.mean).pow(2)) / p.log_var.exp() - 1.0;
   return 0.5 * term.sum(-1);
 }
 
 torch::Tensor future_features(const torch::Tensor& pos_fut, const torch::Tensor& has_fut) {
   JP_CHECK(pos_fut.dim() == 3 && pos_fut.size(2) == 2 && has_fut.dim() == 2 &&
                has_fut.size(0) == pos_fut.size(0) && has_fut.size(1) == pos_fut.size(1),
-           "future_features: pos_fut [M, T, 2] and has_fut [M, T] expected, got ",
-           pos_fut.sizes(), " and ", has_fut.sizes());
+           "future_features: pos_fut [M, T, 2] and has_fut [M, T] expected, got ", pos_fut.sizes(),
+           " and ", has_fut.sizes());
   auto valid = has_fut.to(pos_fut.scalar_type()).unsqueeze(-1);  // [M, T, 1]
   auto pos = pos_fut * valid;
   // Previous position and validity; before the first step: the origin, valid.
-  auto prev = torch::cat({torch::zeros_like(pos.narrow(1, 0, 1)), pos.narrow(1, 0, pos.size(1) - 1)}, 1);
-  auto prev_valid =
-      torch::cat({torch::ones_like(valid.narrow(1, 0, 1)), valid.narrow(1, 0, valid.size(1) - 1)}, 1);
+  auto prev =
+      torch::cat({torch::zeros_like(pos.narrow(1, 0, 1)), pos.narrow(1, 0, pos.size(1) - 1)}, 1);
+  auto prev_valid = torch::cat(
+      {torch::ones_like(valid.narrow(1, 0, 1)), valid.narrow(1, 0, valid.size(1) - 1)}, 1);
   auto disp = (pos - prev) * valid * prev_valid;
   return torch::cat({pos, disp, valid}, -1).permute({0, 2, 1}).contiguous();  // [M, 5, T]
 }
@@ -65,11 +66,11 @@ CvaeModelImpl::CvaeModelImpl(const CvaeOptions& options) : options_(options) {
                                                         .n_fpn_scale(s.n_fpn_scale())));
   lane_net = register_module(
       "lane_net", LaneNet(LaneNetOptions().in_channels(s.lane_channels()).hidden_size(s.d_lane())));
-  future_net = register_module("future_net",
-                               ActorNet(ActorNetOptions()
-                                            .in_channels(kFutureChannels)
-                                            .hidden_size(d)
-                                            .n_fpn_scale(fpn_scales_for(s.pred_steps()))));
+  future_net =
+      register_module("future_net", ActorNet(ActorNetOptions()
+                                                 .in_channels(kFutureChannels)
+                                                 .hidden_size(d)
+                                                 .n_fpn_scale(fpn_scales_for(s.pred_steps()))));
   proj_actor = register_module("proj_actor", make_mlp({s.d_actor(), d}));
   proj_lane = register_module("proj_lane", make_mlp({s.d_lane(), d}));
   proj_rpe = register_module("proj_rpe", make_mlp({s.rpe_channels(), s.d_rpe()}));
@@ -139,7 +140,7 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       return rows;
     };
     const auto shared_edge = enc.edge[b].select(0, 0);  // [N, N, D_e]
-    if (fusion_path_ == FusionPath::kFused && stack->layer(0)->fused_applicable(x, shared_edge)) {
+    if (fusion_path_ == FusionPath::kFused && stack->fused_applicable(x, shared_edge)) {
       // CPU inference: the copies go through the fused kernels one after another, each with the
       // shared edge copied into one reused buffer that its layers update in place, so the
       // working set stays [N, N, D_e] instead of [C, N, N, D_e] intermediates.
@@ -175,7 +176,7 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
     } else {
       auto edge = enc.edge[b];
       for (int64_t idx = 0; idx < layers; ++idx) {
-        auto layer_out = stack->layer(idx)->forward_batched(x, edge, rows_for(idx));
+        auto layer_out = stack->layer(idx)->forward_factorized(x, edge, rows_for(idx));
         x = layer_out.node;
         edge = layer_out.edge;
       }
@@ -199,7 +200,8 @@ LatentGaussian CvaeModelImpl::head_gaussian(torch::nn::Sequential& head,
 
 LatentGaussian CvaeModelImpl::prior(const data::SceneBatch& batch) {
   const auto enc = encode(batch);
-  return head_gaussian(prior_head, run_stack(prior_sft, enc.actors.unsqueeze(0), enc, batch).squeeze(0));
+  return head_gaussian(prior_head,
+                       run_stack(prior_sft, enc.actors.unsqueeze(0), enc, batch).squeeze(0));
 }
 
 ModelOutput CvaeModelImpl::decode(const torch::Tensor& latents, const Encoded& enc,
@@ -273,7 +275,8 @@ ModelOutput CvaeModelImpl::forward(const data::SceneBatch& batch, const ForwardO
   // actor. So world k gets 1/K + delta ((K - 1) / 2 - k), delta = 1e-4 / K: strictly decreasing
   // (world 1, the prior mean when mean_first, is the most probable), summing to 1, within 1e-4 of
   // uniform.
-  out.scene_probs = cvae_world_probabilities(k).to(enc.actors.options()).unsqueeze(0).repeat({scenes, 1});
+  out.scene_probs =
+      cvae_world_probabilities(k).to(enc.actors.options()).unsqueeze(0).repeat({scenes, 1});
   out.scene_logits = out.scene_probs.log();
   out.probs = out.scene_probs.narrow(0, 0, 1).expand({total, k}).contiguous();
   return out;

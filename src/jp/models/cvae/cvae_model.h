@@ -11,7 +11,8 @@
 //
 // Every SFT stack starts from the encoder's RPE embedding E. Training decodes one posterior
 // sample (reparameterised); inference decodes K prior samples of every scene as one batch of K
-// copies (SftLayer::forward_batched), world 1 optionally from the prior mean (paper variant b).
+// copies (SftLayer::forward_factorized with a copy dimension), world 1 optionally from the prior
+// mean (paper variant b).
 #pragma once
 
 #include <torch/nn/modules/container/sequential.h>
@@ -32,9 +33,9 @@ struct CvaeOptions {
   // Widths, heads, dropout, horizon, Bezier order and the default K (num_modes) of the encoder
   // and decoder; n_scene_layer is not used (see sft_layers).
   TORCH_ARG(SimplOptions, simpl) = SimplOptions();
-  TORCH_ARG(int64_t, latent_dim) = 32;   // D_B (paper: 32, ablation 64)
-  TORCH_ARG(int64_t, sft_layers) = 2;    // per stack: prior, posterior, decoder (paper: 2 each)
-  TORCH_ARG(bool, mean_first) = true;    // inference: world 1 = the prior mean (paper variant b)
+  TORCH_ARG(int64_t, latent_dim) = 32;     // D_B (paper: 32, ablation 64)
+  TORCH_ARG(int64_t, sft_layers) = 2;      // per stack: prior, posterior, decoder (paper: 2 each)
+  TORCH_ARG(bool, mean_first) = true;      // inference: world 1 = the prior mean (paper variant b)
   TORCH_ARG(double, min_log_var) = -10.0;  // clamp of the predicted log-variances (stability)
   TORCH_ARG(double, max_log_var) = 6.0;
 

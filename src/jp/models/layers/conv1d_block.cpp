@@ -18,14 +18,12 @@ Conv1dBlockImpl::Conv1dBlockImpl(const Conv1dBlockOptions& options) : options_(o
   const int64_t cout = options.out_channels();
   conv_ = register_module(
       "conv",
-      torch::nn::Conv1d(
-          torch::nn::Conv1dOptions(options.in_channels(), cout, options.kernel_size())
-              .stride(options.stride())
-              .padding((options.kernel_size() - 1) / 2)
-              .bias(false)));
-  norm_ = register_module(
-      "norm", torch::nn::GroupNorm(
-                  torch::nn::GroupNormOptions(std::gcd(options.num_groups(), cout), cout)));
+      torch::nn::Conv1d(torch::nn::Conv1dOptions(options.in_channels(), cout, options.kernel_size())
+                            .stride(options.stride())
+                            .padding((options.kernel_size() - 1) / 2)
+                            .bias(false)));
+  norm_ = register_module("norm", torch::nn::GroupNorm(torch::nn::GroupNormOptions(
+                                      std::gcd(options.num_groups(), cout), cout)));
 }
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
@@ -35,12 +33,21 @@ torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
 }
 
 torch::Tensor Conv1dBlockImpl::forward_channels_last(const torch::Tensor& x) {
-  return channels_last::group_norm(channels_last::conv1d(x, *conv_), *norm_, {},
+  return channels_last::group_norm(channels_last::conv1d(x, *conv_, packs_), *norm_, {},
                                    options_.activation());
 }
 
 bool Conv1dBlockImpl::channels_last_applicable() const {
-  return channels_last::applicable(*conv_, *norm_);
+  return channels_last::applicable(*conv_, *norm_, packs_);
+}
+
+void Conv1dBlockImpl::train(bool on) {
+  if (on) packs_.clear();
+  torch::nn::Module::train(on);
+}
+
+void Conv1dBlockImpl::pack_weights(kernels::KernelIsa isa) {
+  packs_.pack(channels_last::gemm_weight(*conv_), isa);
 }
 
 namespace channels_last {
@@ -65,23 +72,31 @@ using c10::get_if;
 using c10::holds_alternative;
 #endif
 
-bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm) {
+torch::Tensor gemm_weight(const torch::nn::Conv1dImpl& conv) {
+  const auto& weight = conv.weight;                                          // [O, C, k]
+  return weight.reshape({weight.size(0), weight.size(1) * weight.size(2)});  // no copy
+}
+
+bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm,
+                const WeightPacks& packs) {
   const auto& co = conv.options;
   const auto& no = norm.options;
   const int64_t k = co.kernel_size()->at(0);
   const auto* pad = get_if<torch::ExpandingArray<1>>(&co.padding());
   const bool geometry = co.dilation()->at(0) == 1 && co.groups() == 1 && !co.bias() &&
-                        pad != nullptr && ((k == 1 && (*pad)->at(0) == 0) ||
-                                           (k == 3 && (*pad)->at(0) == 1));
-  const bool need_grad = torch::GradMode::is_enabled() &&
-                         (conv.weight.requires_grad() ||
-                          (no.affine() && norm.weight.requires_grad()));
+                        pad != nullptr &&
+                        ((k == 1 && (*pad)->at(0) == 0) || (k == 3 && (*pad)->at(0) == 1));
+  const bool need_grad =
+      torch::GradMode::is_enabled() &&
+      (conv.weight.requires_grad() || (no.affine() && norm.weight.requires_grad()));
   const bool zero_padding = holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
   return geometry && zero_padding && !need_grad && no.num_groups() == 1 && no.affine() &&
-         cpu_float(conv.weight) && cpu_float(norm.weight) && cpu_float(norm.bias);
+         cpu_float(conv.weight) && cpu_float(norm.weight) && cpu_float(norm.bias) &&
+         packs.prepared();
 }
 
-torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) {
+torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
+                     const WeightPacks& packs) {
   JP_CHECK(x.dim() == 3 && x.is_contiguous() && cpu_float(x),
            "channels_last::conv1d: x must be a contiguous CPU float [B, L, C], got ", x.sizes());
   const int64_t batch = x.size(0), length = x.size(1), channels = x.size(2);
@@ -92,12 +107,13 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) 
   JP_CHECK(weight.size(1) == channels, "channels_last::conv1d: ", channels,
            " input channels for a weight of ", weight.sizes());
   const int64_t out_length = kernels::conv3_out_length(length, stride);
-  const auto w = weight.reshape({out_channels, channels * k});  // [O, C k], no copy
+  const auto w = gemm_weight(conv);                // [O, C k]
+  const kernels::PackedB* packed = packs.find(w);  // null: at::linear (narrow or changed weight)
   if (k == 1) {
     // Rows stride * t of x; a strided view (no copy) when the stride divides the length.
     auto rows = stride == 1 ? x.view({batch * length, channels})
                             : x.slice(1, 0, length, stride).reshape({batch * out_length, channels});
-    return packed_linear(rows, w).view({batch, out_length, out_channels});
+    return packed_linear(rows, w, {}, packed).view({batch, out_length, out_channels});
   }
   auto col = at::empty({batch * out_length, 3 * channels}, x.options());
   const float* xp = x.data_ptr<float>();
@@ -106,7 +122,7 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv) 
     kernels::conv3_im2col(xp + begin * length * channels, cp + begin * out_length * 3 * channels,
                           end - begin, length, channels, stride);
   });
-  return packed_linear(col, w).view({batch, out_length, out_channels});
+  return packed_linear(col, w, {}, packed).view({batch, out_length, out_channels});
 }
 
 torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,
@@ -117,8 +133,8 @@ torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,
   const int64_t batch = x.size(0), length = x.size(1), channels = x.size(2);
   JP_CHECK(norm.options.num_channels() == channels, "channels_last::group_norm: ", channels,
            " channels for a GroupNorm of ", norm.options.num_channels());
-  JP_CHECK(!residual.defined() || (residual.sizes() == x.sizes() && residual.is_contiguous() &&
-                                   cpu_float(residual)),
+  JP_CHECK(!residual.defined() ||
+               (residual.sizes() == x.sizes() && residual.is_contiguous() && cpu_float(residual)),
            "channels_last::group_norm: residual must be a contiguous CPU float like x");
   const int64_t from = last_step_only ? length - 1 : 0;
   auto y = last_step_only ? at::empty({batch, channels}, x.options()) : x;

@@ -9,6 +9,8 @@
 
 #include <cstdint>
 
+#include "jp/models/layers/packed_linear.h"
+
 namespace jp::models {
 
 struct Conv1dBlockOptions {
@@ -22,20 +24,26 @@ struct Conv1dBlockOptions {
   TORCH_ARG(bool, activation) = false;  // the FPN laterals use act=False
 };
 
-class Conv1dBlockImpl : public torch::nn::Module {
+class Conv1dBlockImpl : public torch::nn::Module, public InferencePacked {
  public:
   explicit Conv1dBlockImpl(const Conv1dBlockOptions& options);
 
   // x: [B, C_in, L] -> [B, C_out, L'] (L' = L for stride 1)
   torch::Tensor forward(const torch::Tensor& x);
 
-  // The CPU inference kernels (no autograd; see channels_last_applicable):
+  // The CPU inference kernels (no autograd, prepared; see channels_last_applicable):
   // x: [B, L, C_in] channels last, contiguous -> [B, L', C_out] channels last.
   torch::Tensor forward_channels_last(const torch::Tensor& x);
   bool channels_last_applicable() const;
 
+  void train(bool on = true) override;
+  void pack_weights(kernels::KernelIsa isa) override;
+  void drop_packs() override { packs_.clear(); }
+  int64_t pack_count() const override { return packs_.size(); }
+
  private:
   Conv1dBlockOptions options_;
+  WeightPacks packs_;
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
 };
@@ -45,13 +53,20 @@ TORCH_MODULE(Conv1dBlock);
 // float32, no autograd), with the reference modules' own parameters.
 namespace channels_last {
 
+// The conv weight [O, C_in, k] as the GEMM weight [O, C_in k] (a view) that `packs` hold.
+torch::Tensor gemm_weight(const torch::nn::Conv1dImpl& conv);
+
 // True when `conv` (kernel 1, or kernel 3 with padding 1; no bias, dilation 1, one group) and the
-// GroupNorm `norm` (one group, affine) after it can run on the kernels, with no gradient needed.
-bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm);
+// GroupNorm `norm` (one group, affine) after it can run on the kernels, with no gradient needed
+// and `packs` prepared (WeightPacks::pack(gemm_weight(conv), isa)).
+bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm,
+                const WeightPacks& packs);
 
 // conv(x) for x: [B, L, C_in] contiguous -> [B, L', C_out]: one GEMM over im2col rows (kernel 3)
-// or over the strided rows of x (kernel 1).
-torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv);
+// or over the strided rows of x (kernel 1): the packed kernel with the conv weight's pack in
+// `packs`, at::linear where there is none (widths the kernel cannot take, a changed weight).
+torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
+                     const WeightPacks& packs);
 
 // act(norm(x) + residual) in place on x: [B, L, C] contiguous; residual undefined or x's shape.
 // With last_step_only the statistics still use all of x, but only the last step is computed and

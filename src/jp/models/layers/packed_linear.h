@@ -1,46 +1,108 @@
-// packed_linear(x, W, b) = x W^T + b through the packed GEMM kernel (layers/sft_kernels.h) when no
-// gradient is needed, and through at::linear otherwise. The kernel picks its instruction set from
-// the CPU, not from OpenBLAS's core type, and reads B = W^T packed once: the packed copy of each
-// weight is cached per thread. An entry is found by W's storage (held weakly), data pointer,
-// offset, sizes and strides, and is valid while W's version counter has not moved (every in-place
-// op bumps it: optimizer steps, load_state_dict, copy_). Inference tensors have no version
-// counter; their entry keeps a copy of W and is valid while W still equals it (a memcmp).
+// Packed weights for the fused CPU inference kernels, owned by the modules that read them.
+//
+// `prepare_inference(model, isa)` switches a model to eval mode and has every module that uses
+// the packed GEMM kernels (layers/sft_kernels.h) pack its weights, or the column and row blocks
+// of them it multiplies by, once, for one instruction set. The packs live in the module
+// (WeightPacks); there is no process-wide cache and no process-wide ISA. `train()` drops them, and
+// a pack is used only while its weight is the one it was packed from, unchanged: the same
+// storage, offset, sizes and strides, and the same version counter (every in-place write bumps
+// it: load_state_dict, copy_, optimizer steps). A weight without a version counter (an inference
+// tensor) is compared with a copy kept at packing. Where no valid pack exists the module runs
+// the ATen maths instead: same results, slower. So after changing weights, prepare again.
 #pragma once
 
+#include <c10/core/Storage.h>
+#include <torch/nn/module.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/pimpl.h>
 
-#include <memory>
+#include <cstdint>
+#include <vector>
 
 #include "jp/models/layers/sft_kernels.h"
 
 namespace jp::models {
 
-// True when packed_linear() takes the packed kernel for these arguments: no autograd needed, CPU
-// float32, W [N, K] with unit column stride, N % 16 == 0, N and K in [1, 1024], x [..., K],
-// b undefined or [N].
+// The packs of one module: each a weight W [N, K] (or a view of one) packed as B = W^T.
+class WeightPacks {
+ public:
+  // Packs w for `isa` when the kernels can take it (CPU float, unit column stride, N % 16 == 0,
+  // N and K in [1, 1024]); otherwise nothing is stored and find(w) stays null. A pack of the
+  // same view is replaced.
+  void pack(const torch::Tensor& w, kernels::KernelIsa isa);
+  // The pack of exactly this view of exactly this weight, when it is still valid (see above);
+  // nullptr otherwise. Read-only: concurrent calls are safe.
+  const kernels::PackedB* find(const torch::Tensor& w) const;
+  void clear() {
+    entries_.clear();
+    prepared_ = false;
+  }
+  int64_t size() const { return static_cast<int64_t>(entries_.size()); }
+  // pack() was called since the last clear(), whether or not its weight could be packed: the
+  // owner was prepared for inference and not switched to training since.
+  bool prepared() const { return prepared_; }
+
+ private:
+  struct Entry {
+    c10::Storage storage;  // held: its address cannot be reused while the pack exists
+    int64_t offset = 0, n = 0, k = 0, ldw = 0;
+    bool inference = false;
+    int64_t version = 0;      // the weight's version counter at packing
+    std::vector<float> copy;  // inference tensors: W [N, K] at packing
+    kernels::PackedB packed;
+  };
+  std::vector<Entry> entries_;
+  bool prepared_ = false;
+};
+
+// A module whose forward uses packed weights when it has them.
+class InferencePacked {
+ public:
+  virtual ~InferencePacked() = default;
+  // Packs this module's own weights (not its children's) for `isa`, replacing earlier packs.
+  virtual void pack_weights(kernels::KernelIsa isa) = 0;
+  virtual void drop_packs() = 0;
+  // Packs held by this module.
+  virtual int64_t pack_count() const = 0;
+};
+
+// Puts `root` in eval mode and packs the weights of every module under it (itself included) for
+// `isa` (refused with an exception if this CPU lacks it). Weights the kernels cannot take (CUDA,
+// double, odd widths) stay unpacked and run ATen. Call it after loading the weights, before the
+// first forward; not concurrently with a forward.
+void prepare_inference(torch::nn::Module& root, kernels::KernelIsa isa = kernels::best_isa());
+// Drops every pack under `root` (train() does the same).
+void drop_inference(torch::nn::Module& root);
+// Packs held under `root`; 0 means every forward runs the ATen maths.
+int64_t inference_pack_count(torch::nn::Module& root);
+
+// True when the packed kernel can compute x W^T + b: no autograd needed, CPU float32, W [N, K]
+// with unit column stride, N % 16 == 0, N and K in [1, 1024], x [..., K], b undefined or [N].
 bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w,
                            const torch::Tensor& b = {});
 
-// at::linear(x, w, b), through the packed kernel when packed_linear_applies(). Threads: the rows
-// are split with at::parallel_for.
-torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w,
-                            const torch::Tensor& b = {});
+// at::linear(x, w, b); through the packed kernel with `packed` (a pack of w, e.g.
+// WeightPacks::find(w)) when it is not null and packed_linear_applies(). Threads: the rows are
+// split with at::parallel_for.
+torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                            const kernels::PackedB* packed);
 
-// W [N, K] (CPU float, unit column stride, N % 16 == 0, N and K <= 1024) packed for the packed
-// GEMM kernels at kernels::active_isa(), from this thread's cache when still valid (see above). The pointer
-// stays valid however the cache changes later.
-std::shared_ptr<const kernels::PackedB> packed_weight(const torch::Tensor& w);
-
-// Entries in this thread's packed-weight cache (for tests).
-int64_t packed_weight_cache_size();
-
-// torch::nn::Linear with the same parameters and state-dict names whose forward is packed_linear()
-// above; `->as<torch::nn::Linear>()` still finds it.
-class PackedLinearImpl : public torch::nn::LinearImpl {
+// torch::nn::Linear with the same parameters and state-dict names whose forward takes the packed
+// kernel once prepared; `->as<torch::nn::Linear>()` still finds it.
+class PackedLinearImpl : public torch::nn::LinearImpl, public InferencePacked {
  public:
   using torch::nn::LinearImpl::LinearImpl;
   torch::Tensor forward(const torch::Tensor& input);
+  // The pack of `weight`, or nullptr (not prepared, or the weight changed since).
+  const kernels::PackedB* packed() const { return packs_.find(weight); }
+
+  void train(bool on = true) override;
+  void pack_weights(kernels::KernelIsa isa) override { packs_.pack(weight, isa); }
+  void drop_packs() override { packs_.clear(); }
+  int64_t pack_count() const override { return packs_.size(); }
+
+ private:
+  WeightPacks packs_;
 };
 TORCH_MODULE(PackedLinear);
 

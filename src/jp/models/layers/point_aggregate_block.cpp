@@ -18,19 +18,34 @@ PointAggregateBlockImpl::PointAggregateBlockImpl(const PointAggregateBlockOption
 }
 
 torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
-  auto h = fc1_->forward(x);                                   // [N_l, P, H]
+  auto h = fc1_->forward(x);                                      // [N_l, P, H]
   auto pooled = std::get<0>(h.max(/*dim=*/1, /*keepdim=*/true));  // [N_l, 1, H]
   // fc2's first Linear of cat([h, pooled]) = W_h h + (W_p pooled + b): the pooled half is the
   // same for the P points of a lane, so it is computed once per lane (architecture.md §4; the
   // [N_l, P, 2H] concatenation of the reference is never built).
-  const int64_t hidden = options_.hidden_size();
   const auto& first = fc2_[0]->as<torch::nn::Linear>();
-  auto y = packed_linear(h, first->weight.narrow(1, 0, hidden)) +
-           packed_linear(pooled, first->weight.narrow(1, hidden, hidden), first->bias);
+  const auto w_points = split_weight(false), w_pooled = split_weight(true);
+  auto y = packed_linear(h, w_points, {}, packs_.find(w_points)) +
+           packed_linear(pooled, w_pooled, first->bias, packs_.find(w_pooled));
   for (auto it = fc2_->begin() + 1; it != fc2_->end(); ++it) y = it->forward(y);
   auto out = norm_(x + y);
   if (options_.aggregate_out()) return std::get<0>(out.max(/*dim=*/1));  // [N_l, H]
   return out;
+}
+
+torch::Tensor PointAggregateBlockImpl::split_weight(bool pooled) const {
+  const int64_t hidden = options_.hidden_size();
+  return fc2_->ptr(0)->as<torch::nn::Linear>()->weight.narrow(1, pooled ? hidden : 0, hidden);
+}
+
+void PointAggregateBlockImpl::train(bool on) {
+  if (on) packs_.clear();
+  torch::nn::Module::train(on);
+}
+
+void PointAggregateBlockImpl::pack_weights(kernels::KernelIsa isa) {
+  packs_.pack(split_weight(false), isa);
+  packs_.pack(split_weight(true), isa);
 }
 
 }  // namespace jp::models

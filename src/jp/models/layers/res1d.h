@@ -9,6 +9,8 @@
 
 #include <cstdint>
 
+#include "jp/models/layers/packed_linear.h"
+
 namespace jp::models {
 
 struct Res1dOptions {
@@ -25,14 +27,14 @@ struct Res1dOptions {
 // conv1 (k, stride s, no bias) -> bn1 = GroupNorm -> ReLU -> conv2 (k) -> bn2, plus the shortcut
 // (identity, or `downsample` = [Conv1d k=1 stride s, GroupNorm] when the shape changes), ReLU.
 // Children are registered in the reference order conv1, conv2, bn1, bn2, downsample.
-class Res1dImpl : public torch::nn::Module {
+class Res1dImpl : public torch::nn::Module, public InferencePacked {
  public:
   explicit Res1dImpl(const Res1dOptions& options);
 
   // x: [B, C_in, L] -> [B, C_out, floor((L - 1) / stride) + 1]
   torch::Tensor forward(const torch::Tensor& x);
 
-  // The CPU inference kernels (no autograd; see channels_last_applicable):
+  // The CPU inference kernels (no autograd, prepared; see channels_last_applicable):
   // x: [B, L, C_in] channels last, contiguous -> [B, L', C_out] channels last, or with
   // last_step_only the last step [B, C_out] (the statistics of bn2 still use every step).
   torch::Tensor forward_channels_last(const torch::Tensor& x, bool last_step_only = false);
@@ -40,8 +42,14 @@ class Res1dImpl : public torch::nn::Module {
 
   const Res1dOptions& options() const { return options_; }
 
+  void train(bool on = true) override;
+  void pack_weights(kernels::KernelIsa isa) override;
+  void drop_packs() override { packs_.clear(); }
+  int64_t pack_count() const override { return packs_.size(); }
+
  private:
   Res1dOptions options_;
+  WeightPacks packs_;  // conv1, conv2 and the downsample conv
   torch::nn::Conv1d conv1_{nullptr};
   torch::nn::Conv1d conv2_{nullptr};
   torch::nn::GroupNorm bn1_{nullptr};

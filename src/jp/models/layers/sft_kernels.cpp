@@ -1,7 +1,6 @@
 #include "jp/models/layers/sft_kernels.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <vector>
 
@@ -21,8 +20,7 @@ JP_INLINE void normalize(const float* x, float mean, float rstd, const float* ga
                          const float* beta, float* out, int nv) {
   const Vec mv = splat(mean), rv = splat(rstd);
   for (int k = 0; k < nv; ++k) {
-    Vec y = (load(x + k * kLanes) - mv) * (load(gamma + k * kLanes) * rv) +
-            load(beta + k * kLanes);
+    Vec y = (load(x + k * kLanes) - mv) * (load(gamma + k * kLanes) * rv) + load(beta + k * kLanes);
     if (Relu) y = relu(y);
     store(out + k * kLanes, y);
   }
@@ -73,9 +71,9 @@ JP_INLINE void moments2(const float* a, const float* b, int nv, float inv_dim, f
 // Pair memory rows [t0, t0 + count) of a tile, in place on c (the rows' GEMM result E W_e^T):
 // c[t] = relu(LN(c[t] + recv[t / senders] + send[t % senders])). Two rows at a time (moments2).
 template <int V>
-JP_INLINE void memory_block(float* c, int64_t t0, int64_t count, int64_t senders,
-                            const float* recv, const float* send, const float* gamma,
-                            const float* beta, int64_t dim, float eps) {
+JP_INLINE void memory_block(float* c, int64_t t0, int64_t count, int64_t senders, const float* recv,
+                            const float* send, const float* gamma, const float* beta, int64_t dim,
+                            float eps) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   const float inv_dim = 1.f / static_cast<float>(dim);
   int64_t q = 0;
@@ -112,12 +110,12 @@ JP_INLINE void memory_block(float* c, int64_t t0, int64_t count, int64_t senders
 }
 
 // x (= g + bias, with LN statistics mean, rstd) becomes e + relu(LN_g(x)), in place.
-JP_INLINE void edge_residual(const float* g_gamma, const float* g_beta, const float* e,
-                             float mean, float rstd, float* x, int nv) {
+JP_INLINE void edge_residual(const float* g_gamma, const float* g_beta, const float* e, float mean,
+                             float rstd, float* x, int nv) {
   const Vec mv = splat(mean), rv = splat(rstd);
   for (int k = 0; k < nv; ++k) {
-    const Vec y = (load(x + k * kLanes) - mv) * (load(g_gamma + k * kLanes) * rv) +
-                  load(g_beta + k * kLanes);
+    const Vec y =
+        (load(x + k * kLanes) - mv) * (load(g_gamma + k * kLanes) * rv) + load(g_beta + k * kLanes);
     store(x + k * kLanes, load(e + k * kLanes) + relu(y));
   }
 }
@@ -190,8 +188,6 @@ void check_dim(int64_t dim) {
            "SFT kernels need D % 16 == 0 and D <= 1024, got ", dim);
 }
 
-
-
 static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are one vector");
 
 // Per receiver, three passes over its memory rows: the head scores of every sender (and their
@@ -232,7 +228,6 @@ JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, 
     }
   }
 }
-
 
 // ---- GEMM with a fused epilogue -----------------------------------------------------------------
 //
@@ -279,9 +274,12 @@ static_assert(TileAvx2::kRows <= TileAvx512::kRows && TileGeneric::kRows <= Tile
 
 int64_t panel_width(KernelIsa isa) {
   switch (isa) {
-    case KernelIsa::kAvx512: return TileAvx512::kPanel;
-    case KernelIsa::kAvx2: return TileAvx2::kPanel;
-    case KernelIsa::kGeneric: break;
+    case KernelIsa::kAvx512:
+      return TileAvx512::kPanel;
+    case KernelIsa::kAvx2:
+      return TileAvx2::kPanel;
+    case KernelIsa::kGeneric:
+      break;
   }
   return TileGeneric::kPanel;
 }
@@ -323,8 +321,7 @@ JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, const floa
 
 // c[MR, N] = a[MR, K] B (+ bias) for one full row block (a: MR rows of K floats).
 template <class T>
-JP_INLINE void row_block(const float* a, const PackedB& b, float* c,
-                         const float* bias = nullptr) {
+JP_INLINE void row_block(const float* a, const PackedB& b, float* c, const float* bias = nullptr) {
   using V = typename T::Vector;
   const int64_t k = b.k;
   const int64_t n = b.n;
@@ -332,7 +329,7 @@ JP_INLINE void row_block(const float* a, const PackedB& b, float* c,
   int64_t col = 0;
   for (; col + T::kPanel <= n; col += T::kPanel) {
     micro_tile<V, T::kRows, T::kVecs>(a, bp + col * k, k, bias != nullptr ? bias + col : nullptr,
-                                       c + col, n);
+                                      c + col, n);
   }
   if (col < n) {  // the last panel is one vector wide (N % 16 == 0, panels of 32)
     micro_tile<V, T::kRows, 1>(a, bp + col * k, k, bias != nullptr ? bias + col : nullptr, c + col,
@@ -358,15 +355,13 @@ JP_INLINE void row_block_any(const float* a, int64_t count, const PackedB& b, co
 // Per-thread scratch of the partial row blocks: MR x 1024 floats per buffer (48 KiB for AVX-512).
 float* block_scratch(int which) {
   constexpr size_t kFloats = static_cast<size_t>(TileAvx512::kRows * kMaxDim);
-  thread_local std::vector<float> buffers[3] = {std::vector<float>(kFloats),
-                                               std::vector<float>(kFloats),
-                                               std::vector<float>(kFloats)};
+  thread_local std::vector<float> buffers[3] = {
+      std::vector<float>(kFloats), std::vector<float>(kFloats), std::vector<float>(kFloats)};
   return buffers[which].data();
 }
 
 template <class T>
-JP_INLINE void gemm_impl(const float* a, int64_t m, const PackedB& b, const float* bias,
-                         float* c) {
+JP_INLINE void gemm_impl(const float* a, int64_t m, const PackedB& b, const float* bias, float* c) {
   float* a_pad = block_scratch(0);
   float* c_pad = block_scratch(1);
   for (int64_t t0 = 0; t0 < m; t0 += T::kRows) {
@@ -385,8 +380,7 @@ JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
   const int64_t pairs = t.rows * t.senders;
   if constexpr (!T::kFused) {
     gemm_impl<T>(t.edge, pairs, *t.w_mem, nullptr, t.mem);
-    memory_block<V>(t.mem, 0, pairs, t.senders, t.recv, t.send, t.mem_gamma, t.mem_beta, dm,
-                    t.eps);
+    memory_block<V>(t.mem, 0, pairs, t.senders, t.recv, t.send, t.mem_gamma, t.mem_beta, dm, t.eps);
     if (t.edge_pairs > 0) {
       thread_local std::vector<float> g;
       if (static_cast<int64_t>(g.size()) < t.edge_pairs * de) {
@@ -421,8 +415,8 @@ JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
     const int64_t ge = std::min<int64_t>(count, t.edge_pairs - t0);
     if (ge > 0) {
       row_block<T>(m_blk, *t.w_edge, g_blk);
-      edge_update_rows_impl<V>(g_blk, t.edge_bias, t.g_gamma, t.g_beta, e_rows, t.e_gamma,
-                               t.e_beta, ge, de, t.eps);
+      edge_update_rows_impl<V>(g_blk, t.edge_bias, t.g_gamma, t.g_beta, e_rows, t.e_gamma, t.e_beta,
+                               ge, de, t.eps);
     }
   }
 }
@@ -514,9 +508,7 @@ JP_TARGET_AVX2 void gemm_avx2(const float* a, int64_t m, const PackedB& b, const
 JP_TARGET_AVX512 void memory_edge_avx512(const MemoryEdgeTile& t) {
   memory_edge_dispatch<TileAvx512>(t);
 }
-JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) {
-  memory_edge_dispatch<TileAvx2>(t);
-}
+JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) { memory_edge_dispatch<TileAvx2>(t); }
 #endif
 #ifdef JP_HAVE_ISA_VARIANTS
 // AVX-512: 8 x 32 (16 zmm accumulators); AVX2: 6 x 16 (12 ymm).
@@ -524,13 +516,13 @@ JP_TARGET_AVX512 void gemm_tn_avx512(const float* a, int64_t lda, const float* b
                                      float* c, int64_t m, int64_t n, int64_t k) {
   gemm_tn_impl<Vec16, 8, 2>(a, lda, b, ldb, c, m, n, k);
 }
-JP_TARGET_AVX2 void gemm_tn_avx2(const float* a, int64_t lda, const float* b, int64_t ldb,
-                                 float* c, int64_t m, int64_t n, int64_t k) {
+JP_TARGET_AVX2 void gemm_tn_avx2(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
+                                 int64_t m, int64_t n, int64_t k) {
   gemm_tn_impl<Vec, 6, 2>(a, lda, b, ldb, c, m, n, k);
 }
 #endif
-void gemm_tn_generic(const float* a, int64_t lda, const float* b, int64_t ldb, float* c,
-                     int64_t m, int64_t n, int64_t k) {
+void gemm_tn_generic(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t m,
+                     int64_t n, int64_t k) {
   gemm_tn_impl<Vec, 4, 1>(a, lda, b, ldb, c, m, n, k);
 }
 
@@ -576,7 +568,6 @@ void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, 
   }
 }
 
-
 KernelIsa best_isa() {
   static const KernelIsa isa = [] {
 #ifdef JP_HAVE_ISA_VARIANTS
@@ -595,29 +586,16 @@ KernelIsa best_isa() {
   return isa;
 }
 
-namespace {
-std::atomic<int> active_isa_override{-1};
-}  // namespace
-
-KernelIsa active_isa() {
-  const int v = active_isa_override.load(std::memory_order_relaxed);
-  return v < 0 ? best_isa() : static_cast<KernelIsa>(v);
-}
-
-void set_active_isa(KernelIsa isa) {
-  JP_CHECK(isa_supported(isa), "set_active_isa: ", isa_name(isa), " is not supported by this CPU");
-  active_isa_override.store(static_cast<int>(isa), std::memory_order_relaxed);
-}
-
-void reset_active_isa() { active_isa_override.store(-1, std::memory_order_relaxed); }
-
 bool isa_supported(KernelIsa isa) { return static_cast<int>(isa) <= static_cast<int>(best_isa()); }
 
 const char* isa_name(KernelIsa isa) {
   switch (isa) {
-    case KernelIsa::kAvx512: return "avx512";
-    case KernelIsa::kAvx2: return "avx2";
-    case KernelIsa::kGeneric: break;
+    case KernelIsa::kAvx512:
+      return "avx512";
+    case KernelIsa::kAvx2:
+      return "avx2";
+    case KernelIsa::kGeneric:
+      break;
   }
   return "generic";
 }
@@ -648,10 +626,13 @@ void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bi
   JP_CHECK(m >= 0, "gemm: negative row count");
   switch (b.isa) {
 #ifdef JP_HAVE_ISA_VARIANTS
-    case KernelIsa::kAvx512: return gemm_avx512(a, m, b, bias, c);
-    case KernelIsa::kAvx2: return gemm_avx2(a, m, b, bias, c);
+    case KernelIsa::kAvx512:
+      return gemm_avx512(a, m, b, bias, c);
+    case KernelIsa::kAvx2:
+      return gemm_avx2(a, m, b, bias, c);
 #endif
-    default: return gemm_generic(a, m, b, bias, c);
+    default:
+      return gemm_generic(a, m, b, bias, c);
   }
 }
 
@@ -662,10 +643,13 @@ void gemm_tn_acc(const float* a, int64_t lda, const float* b, int64_t ldb, float
   JP_CHECK(isa_supported(isa), "gemm_tn_acc: ", isa_name(isa), " not supported here");
   switch (isa) {
 #ifdef JP_HAVE_ISA_VARIANTS
-    case KernelIsa::kAvx512: return gemm_tn_avx512(a, lda, b, ldb, c, m, n, k);
-    case KernelIsa::kAvx2: return gemm_tn_avx2(a, lda, b, ldb, c, m, n, k);
+    case KernelIsa::kAvx512:
+      return gemm_tn_avx512(a, lda, b, ldb, c, m, n, k);
+    case KernelIsa::kAvx2:
+      return gemm_tn_avx2(a, lda, b, ldb, c, m, n, k);
 #endif
-    default: return gemm_tn_generic(a, lda, b, ldb, c, m, n, k);
+    default:
+      return gemm_tn_generic(a, lda, b, ldb, c, m, n, k);
   }
 }
 
@@ -674,23 +658,25 @@ void memory_edge_rows(const MemoryEdgeTile& t) {
   check_packed(*t.w_mem, "memory_edge_rows (memory weight)");
   check_dim(t.w_mem->n);
   check_dim(t.w_mem->k);
-  JP_CHECK(t.rows >= 0 && t.senders >= 1 && t.edge_pairs >= 0 &&
-               t.edge_pairs <= t.rows * t.senders,
+  JP_CHECK(t.rows >= 0 && t.senders >= 1 && t.edge_pairs >= 0 && t.edge_pairs <= t.rows * t.senders,
            "memory_edge_rows: bad rows ", t.rows, ", senders ", t.senders, ", edge pairs ",
            t.edge_pairs);
   if (t.edge_pairs > 0) {
     JP_CHECK(t.w_edge != nullptr, "memory_edge_rows: no edge weight");
     check_packed(*t.w_edge, "memory_edge_rows (edge weight)");
-    JP_CHECK(t.w_edge->isa == t.w_mem->isa && t.w_edge->k == t.w_mem->n &&
-                 t.w_edge->n == t.w_mem->k,
-             "memory_edge_rows: the edge weight must be [D_e, D] packed for the same ISA");
+    JP_CHECK(
+        t.w_edge->isa == t.w_mem->isa && t.w_edge->k == t.w_mem->n && t.w_edge->n == t.w_mem->k,
+        "memory_edge_rows: the edge weight must be [D_e, D] packed for the same ISA");
   }
   switch (t.w_mem->isa) {
 #ifdef JP_HAVE_ISA_VARIANTS
-    case KernelIsa::kAvx512: return memory_edge_avx512(t);
-    case KernelIsa::kAvx2: return memory_edge_avx2(t);
+    case KernelIsa::kAvx512:
+      return memory_edge_avx512(t);
+    case KernelIsa::kAvx2:
+      return memory_edge_avx2(t);
 #endif
-    default: return memory_edge_generic(t);
+    default:
+      return memory_edge_generic(t);
   }
 }
 

@@ -15,16 +15,11 @@ enum class KernelIsa { kGeneric, kAvx2, kAvx512 };
 KernelIsa best_isa();
 bool isa_supported(KernelIsa isa);
 const char* isa_name(KernelIsa isa);
-// The ISA new packings use: best_isa() unless set_active_isa() chose a narrower supported one
-// (process-wide; for tests and benchmarks that compare the variants end to end). Cached packed
-// weights of another ISA are repacked on their next use.
-KernelIsa active_isa();
-void set_active_isa(KernelIsa isa);
-void reset_active_isa();
 
 // The right-hand side of a GEMM, B [K, N] with N % 16 == 0, packed once into the column panels the
 // kernels of one ISA read (panel width 32 for AVX-512, 16 for AVX2, 8 otherwise; K-major within a
-// panel). The SFT weights are packed per forward: 64 KiB each at D = 128.
+// panel): 64 KiB for a 128 x 128 weight. Inference packs once (layers/packed_linear.h); the
+// training path packs per step, as its weights change at every step.
 struct PackedB {
   std::vector<float> data;
   int64_t k = 0;
@@ -34,7 +29,7 @@ struct PackedB {
 // B = W^T for a Linear weight W [N, K] whose rows are `ldw` floats apart (a column slice of a
 // wider weight works: W = w + offset, ldw = the full row length).
 PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
-                           KernelIsa isa = active_isa());
+                           KernelIsa isa = best_isa());
 
 // C [M, N] = A [M, K] B (+ bias [N] on every row when bias is not null), A and C row-major and
 // contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
@@ -44,7 +39,7 @@ void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bi
 // read in place (no packing); C contiguous (ldc = N), N % 16 == 0. The weight gradients of the SFT
 // training path: sums over pair rows p of d_y[p]^T x[p]. Single-threaded.
 void gemm_tn_acc(const float* a, int64_t lda, const float* b, int64_t ldb, float* c, int64_t m,
-                 int64_t n, int64_t k, KernelIsa isa = active_isa());
+                 int64_t n, int64_t k, KernelIsa isa = best_isa());
 
 // Pair memory and edge update of one tile (simpl-spec §2.5 steps 1 and 2, factorised), fused
 // per block of pair rows so that each block's GEMM output is normalised while it is in L1. Pair

@@ -85,11 +85,11 @@ torch::Tensor SftLayerImpl::finish(const torch::Tensor& node_rows, const torch::
 torch::Tensor SftLayerImpl::memory_reference(const torch::Tensor& node, const torch::Tensor& edge) {
   const int64_t n = node.size(0);
   const int64_t dm = node.size(1);
-  auto edge_sr = edge.transpose(0, 1);                    // [N(i), N(j), D_e], E[i, j]
-  auto src_x = node.unsqueeze(0).expand({n, n, dm});      // src_x[i, j] = node[j] (receiver)
-  auto tar_x = node.unsqueeze(1).expand({n, n, dm});      // tar_x[i, j] = node[i] (sender)
+  auto edge_sr = edge.transpose(0, 1);                // [N(i), N(j), D_e], E[i, j]
+  auto src_x = node.unsqueeze(0).expand({n, n, dm});  // src_x[i, j] = node[j] (receiver)
+  auto tar_x = node.unsqueeze(1).expand({n, n, dm});  // tar_x[i, j] = node[i] (sender)
   auto memory = proj_memory_->forward(torch::cat({edge_sr, src_x, tar_x}, /*dim=*/-1));
-  return memory.transpose(0, 1);                          // receiver-major view
+  return memory.transpose(0, 1);  // receiver-major view
 }
 
 SftLayerOutput SftLayerImpl::forward_reference(const torch::Tensor& node,
@@ -112,18 +112,31 @@ SftLayerOutput SftLayerImpl::forward_reference(const torch::Tensor& node,
   return out;
 }
 
+torch::Tensor SftLayerImpl::query_weight() const {
+  return multihead_attn_->in_proj_weight.narrow(0, 0, options_.d_model());
+}
+
+torch::Tensor SftLayerImpl::memory_weight(int64_t block) const {
+  const int64_t de = options_.d_edge(), dm = options_.d_model();
+  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
+  return block == 0 ? w.narrow(1, 0, de) : w.narrow(1, de + (block - 1) * dm, dm);
+}
+
 torch::Tensor SftLayerImpl::folded_query(const torch::Tensor& node_rows) {
   const int64_t dm = options_.d_model();
   const int64_t heads = options_.n_head();
   const int64_t hd = dm / heads;
-  const int64_t rows = node_rows.size(0);
-  const auto& w = multihead_attn_->in_proj_weight;
-  const auto& b = multihead_attn_->in_proj_bias;
-  auto q = packed_linear(node_rows, w.narrow(0, 0, dm), b.narrow(0, 0, dm)) /
-           std::sqrt(static_cast<double>(hd));                          // [R, D]
-  auto w_k = w.narrow(0, dm, dm).reshape({heads, hd, dm});              // [H, hd, D]
-  auto qk = at::bmm(q.view({rows, heads, hd}).transpose(0, 1), w_k);    // [H, R, D]
-  return qk.transpose(0, 1);                                            // [R, H, D]
+  const auto w_q = query_weight();
+  auto q = packed_linear(node_rows, w_q, multihead_attn_->in_proj_bias.narrow(0, 0, dm),
+                         packs_.find(w_q)) /
+           std::sqrt(static_cast<double>(hd));  // [..., R, D]
+  const int64_t m = q.numel() / dm;
+  auto w_k = multihead_attn_->in_proj_weight.narrow(0, dm, dm).reshape({heads, hd, dm});
+  auto qk = at::bmm(q.reshape({m, heads, hd}).transpose(0, 1), w_k);  // [H, M, D]
+  auto sizes = node_rows.sizes().vec();
+  sizes.back() = heads;
+  sizes.push_back(dm);
+  return qk.transpose(0, 1).reshape(sizes);  // [..., R, H, D]
 }
 
 torch::Tensor SftLayerImpl::attention_output(const torch::Tensor& agg,
@@ -131,63 +144,83 @@ torch::Tensor SftLayerImpl::attention_output(const torch::Tensor& agg,
   const int64_t dm = options_.d_model();
   const int64_t heads = options_.n_head();
   const int64_t hd = dm / heads;
-  const int64_t rows = agg.size(0);
+  const int64_t m = agg.numel() / (heads * dm);
   const auto& w = multihead_attn_->in_proj_weight;
   const auto& b = multihead_attn_->in_proj_bias;
-  auto w_v = w.narrow(0, 2 * dm, dm).reshape({heads, hd, dm});           // [H, hd, D]
-  auto o = at::bmm(agg.transpose(0, 1), w_v.transpose(1, 2));            // [H, R, hd]
+  auto w_v = w.narrow(0, 2 * dm, dm).reshape({heads, hd, dm});                         // [H, hd, D]
+  auto o = at::bmm(agg.reshape({m, heads, dm}).transpose(0, 1), w_v.transpose(1, 2));  // [H, M, hd]
   auto b_v = b.narrow(0, 2 * dm, dm).view({heads, 1, hd});
   // sum_i a_ij (W_v m + b_v) = W_v (sum_i a_ij m) + b_v sum_i a_ij; the weights sum to one
   // unless dropout removed some of them.
-  o = weight_sum.defined() ? o + b_v * weight_sum.transpose(0, 1).unsqueeze(-1) : o + b_v;
-  return multihead_attn_->out_proj(o.transpose(0, 1).reshape({rows, dm}));
+  o = weight_sum.defined() ? o + b_v * weight_sum.reshape({m, heads}).transpose(0, 1).unsqueeze(-1)
+                           : o + b_v;
+  auto sizes = agg.sizes().vec();
+  sizes.pop_back();
+  sizes.back() = dm;  // [..., R, D]
+  return multihead_attn_->out_proj(o.transpose(0, 1).reshape(sizes));
 }
 
 SftLayerOutput SftLayerImpl::forward_factorized(const torch::Tensor& node,
                                                 const torch::Tensor& edge, SftRows rows) {
-  const int64_t n = node.size(0);
   const int64_t dm = options_.d_model();
   const int64_t de = options_.d_edge();
-  JP_CHECK(node.dim() == 2 && node.size(1) == dm, "SftLayer: node must be [N, ", dm, "]");
+  JP_CHECK((node.dim() == 2 || node.dim() == 3) && node.size(-1) == dm,
+           "SftLayer: node must be [N, ", dm, "] or [C, N, ", dm, "], got ", node.sizes());
+  const bool copies = node.dim() == 3;
+  const int64_t c = copies ? node.size(0) : 1;
+  const int64_t n = node.size(-2);
   const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
   const int64_t edge_rows =
       options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
   JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
            "SftLayer: bad receiver rows ", recv_rows, "/", edge_rows, " for N = ", n);
-  JP_CHECK(edge.dim() == 3 && edge.size(0) >= recv_rows && edge.size(1) == n &&
-               edge.size(2) == de,
-           "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
-  auto node_rows = leading(node, 0, recv_rows);
-  auto edge_rows_in = leading(edge, 0, recv_rows);
+  if (copies) {
+    JP_CHECK(edge.dim() == 4 && (edge.size(0) == c || edge.size(0) == 1) &&
+                 edge.size(1) >= recv_rows && edge.size(2) == n && edge.size(3) == de,
+             "SftLayer: edge must be [", c, " or 1, >= ", recv_rows, ", ", n, ", ", de,
+             "] receiver-major, got ", edge.sizes());
+  } else {
+    JP_CHECK(
+        edge.dim() == 3 && edge.size(0) >= recv_rows && edge.size(1) == n && edge.size(2) == de,
+        "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major, got ",
+        edge.sizes());
+  }
+  // One body for C copies; one scene is C = 1 (views, no copies).
+  const auto x = copies ? node : node.unsqueeze(0);  // [C, N, D]
+  const auto e = copies ? edge : edge.unsqueeze(0);  // [C or 1, >= R, N, D_e]
+  auto node_rows = leading(x, 1, recv_rows);         // [C, R, D]
 
   // memory[j, i] = relu(LN(W_e E[j, i] + (W_s x_j + b) + W_t x_i)): the [N, N, 3D] concat of the
   // reference is never built (architecture.md §4).
-  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
-  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [R, D]
-  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [N, D]
-  auto pre = at::matmul(edge_rows_in, w.narrow(1, 0, de).t()) + recv.unsqueeze(1) +
-             send.unsqueeze(0);                                                  // [R, N, D]
+  auto recv = at::linear(node_rows, memory_weight(1), memory_linear_->bias);  // [C, R, D]
+  auto send = at::matmul(x, memory_weight(2).t());                            // [C, N, D]
+  auto pre = at::matmul(leading(e, 1, recv_rows), memory_weight(0).t()) + recv.unsqueeze(2) +
+             send.unsqueeze(1);  // [C, R, N, D]
   auto memory = memory_norm_(pre).relu();
 
   SftLayerOutput out;
   if (options_.update_edge()) {
-    auto e_in = leading(edge, 0, edge_rows);
-    out.edge = norm_edge_(e_in + proj_edge_->forward(leading(memory, 0, edge_rows)));
+    out.edge =
+        norm_edge_(leading(e, 1, edge_rows) + proj_edge_->forward(leading(memory, 1, edge_rows)));
   } else {
-    out.edge = edge;
+    out.edge = e;
   }
 
   // Folded attention: score_ijh = (W_k,h^T q_jh) . m_ij (+ q_jh . b_k,h, constant over i).
-  auto qk = folded_query(node_rows);                              // [R, H, D]
-  auto attn = at::bmm(qk, memory.transpose(1, 2)).softmax(-1);    // [R, H, N]
+  auto qk = folded_query(node_rows);                                 // [C, R, H, D]
+  auto attn = at::matmul(qk, memory.transpose(-1, -2)).softmax(-1);  // [C, R, H, N]
   torch::Tensor weight_sum;
   const double p = multihead_attn_->options().dropout();
   if (is_training() && p > 0.0) {
     attn = torch::dropout(attn, p, /*train=*/true);  // same per-weight dropout as the reference
-    weight_sum = attn.sum(-1);                       // [R, H]
+    weight_sum = attn.sum(-1);                       // [C, R, H]
   }
-  auto agg = at::bmm(attn, memory);                               // [R, H, D]
+  auto agg = at::matmul(attn, memory);  // [C, R, H, D]
   out.node = finish(node_rows, attention_output(agg, weight_sum));
+  if (!copies) {
+    out.node = out.node.squeeze(0);
+    out.edge = out.edge.squeeze(0);
+  }
   return out;
 }
 
@@ -200,7 +233,7 @@ bool SftLayerImpl::fused_train_applicable(const torch::Tensor& node,
 
 SftPairWeights SftLayerImpl::pair_weights() const {
   SftPairWeights pw;
-  pw.w_mem = memory_linear_->weight.narrow(1, 0, options_.d_edge());
+  pw.w_mem = memory_weight(0);
   pw.mem_gamma = memory_norm_->weight;
   pw.mem_beta = memory_norm_->bias;
   if (options_.update_edge()) {
@@ -216,12 +249,10 @@ SftPairWeights SftLayerImpl::pair_weights() const {
 }
 
 SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
-                                                  const torch::Tensor& edge, SftRows rows) {
+                                                 const torch::Tensor& edge, SftRows rows) {
   const int64_t n = node.size(0);
-  const int64_t dm = options_.d_model();
   const int64_t de = options_.d_edge();
   if (!fused_train_applicable(node, edge)) return forward_factorized(node, edge, rows);
-  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
   const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
   const int64_t edge_rows =
       options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
@@ -230,9 +261,9 @@ SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
   JP_CHECK(edge.size(0) >= recv_rows && edge.size(1) == n && edge.size(2) == de,
            "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
   auto node_rows = leading(node, 0, recv_rows);
-  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [R, D]
-  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [N, D]
-  auto qk = folded_query(node_rows);                                             // [R, H, D]
+  auto recv = at::linear(node_rows, memory_weight(1), memory_linear_->bias);  // [R, D]
+  auto send = at::matmul(node, memory_weight(2).t());                         // [N, D]
+  auto qk = folded_query(node_rows);                                          // [R, H, D]
   torch::Tensor mask;
   const double p = multihead_attn_->options().dropout();
   if (is_training() && p > 0.0) {
@@ -241,88 +272,41 @@ SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
                .bernoulli_(1.0 - p)
                .div_(1.0 - p);
   }
-  auto pair = sft_pair_train(leading(edge, 0, recv_rows), recv, send, qk, mask, pair_weights(),
-                             edge_rows);
+  auto pair =
+      sft_pair_train(leading(edge, 0, recv_rows), recv, send, qk, mask, pair_weights(), edge_rows);
   SftLayerOutput out;
   out.edge = options_.update_edge() ? pair.edge : edge;
   out.node = finish(node_rows, attention_output(pair.agg, pair.weight_sum));
   return out;
 }
 
-SftLayerOutput SftLayerImpl::forward_batched(const torch::Tensor& node,
-                                             const torch::Tensor& edge, SftRows rows) {
-  const int64_t dm = options_.d_model();
-  const int64_t de = options_.d_edge();
-  JP_CHECK(node.dim() == 3 && node.size(2) == dm, "SftLayer: batched node must be [C, N, ", dm,
-           "], got ", node.sizes());
-  const int64_t copies = node.size(0);
-  const int64_t n = node.size(1);
-  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
-  const int64_t edge_rows =
-      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
-  JP_CHECK(recv_rows >= 1 && recv_rows <= n && edge_rows <= recv_rows,
-           "SftLayer: bad receiver rows ", recv_rows, "/", edge_rows, " for N = ", n);
-  JP_CHECK(edge.dim() == 4 && (edge.size(0) == copies || edge.size(0) == 1) &&
-               edge.size(1) >= recv_rows && edge.size(2) == n && edge.size(3) == de,
-           "SftLayer: batched edge must be [", copies, " or 1, >= ", recv_rows, ", ", n, ", ",
-           de, "], got ", edge.sizes());
-  auto node_rows = leading(node, 1, recv_rows);  // [C, R, D]
-  const auto& w = memory_linear_->weight;
-  auto recv = at::linear(node_rows, w.narrow(1, de, dm), memory_linear_->bias);  // [C, R, D]
-  auto send = at::matmul(node, w.narrow(1, de + dm, dm).t());                   // [C, N, D]
-  auto pre = at::matmul(leading(edge, 1, recv_rows), w.narrow(1, 0, de).t()) +
-             recv.unsqueeze(2) + send.unsqueeze(1);                              // [C, R, N, D]
-  auto memory = memory_norm_(pre).relu();
-
-  SftLayerOutput out;
-  if (options_.update_edge()) {
-    auto e_in = leading(edge, 1, edge_rows);
-    out.edge = norm_edge_(e_in + proj_edge_->forward(leading(memory, 1, edge_rows)));
-  } else {
-    out.edge = edge;
-  }
-  const int64_t heads = options_.n_head();
-  const int64_t hd = dm / heads;
-  const auto& in_w = multihead_attn_->in_proj_weight;
-  const auto& in_b = multihead_attn_->in_proj_bias;
-  auto q = at::linear(node_rows, in_w.narrow(0, 0, dm), in_b.narrow(0, 0, dm)) /
-           std::sqrt(static_cast<double>(hd));
-  auto w_k = in_w.narrow(0, dm, dm).reshape({heads, hd, dm});
-  auto qk = torch::einsum("crhe,hed->crhd", {q.view({copies, recv_rows, heads, hd}), w_k});
-  auto attn = at::matmul(qk, memory.transpose(-1, -2)).softmax(-1);  // [C, R, H, N]
-  torch::Tensor weight_sum;
-  const double p = multihead_attn_->options().dropout();
-  if (is_training() && p > 0.0) {
-    attn = torch::dropout(attn, p, /*train=*/true);
-    weight_sum = attn.sum(-1);  // [C, R, H]
-  }
-  auto agg = at::matmul(attn, memory);  // [C, R, H, D]
-  auto w_v = in_w.narrow(0, 2 * dm, dm).reshape({heads, hd, dm});
-  auto o = torch::einsum("crhd,hed->crhe", {agg, w_v});  // [C, R, H, hd]
-  auto b_v = in_b.narrow(0, 2 * dm, dm).view({heads, hd});
-  o = weight_sum.defined() ? o + b_v * weight_sum.unsqueeze(-1) : o + b_v;
-  auto attn_out = multihead_attn_->out_proj(o.reshape({copies, recv_rows, dm}));
-  out.node = finish(node_rows, attn_out);
-  return out;
-}
-
 bool SftLayerImpl::fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const {
-  const bool need_grad = torch::GradMode::is_enabled() &&
-                         (node.requires_grad() || edge.requires_grad() ||
-                          memory_linear_->weight.requires_grad());
+  const bool need_grad =
+      torch::GradMode::is_enabled() &&
+      (node.requires_grad() || edge.requires_grad() || memory_linear_->weight.requires_grad());
   return !need_grad && !is_training() && node.device().is_cpu() && edge.device().is_cpu() &&
          node.scalar_type() == torch::kFloat && edge.scalar_type() == torch::kFloat &&
-         memory_linear_->weight.device().is_cpu() &&
-         memory_linear_->weight.scalar_type() == torch::kFloat &&
          options_.d_model() % 16 == 0 && options_.d_edge() % 16 == 0 &&
-         options_.d_model() <= 1024 && options_.d_edge() <= 1024;
+         packs_.find(memory_weight(0)) != nullptr &&
+         (!options_.update_edge() || edge_linear_->packed() != nullptr);
+}
+
+void SftLayerImpl::train(bool on) {
+  if (on) packs_.clear();
+  torch::nn::Module::train(on);
+}
+
+void SftLayerImpl::pack_weights(kernels::KernelIsa isa) {
+  packs_.pack(query_weight(), isa);
+  for (int64_t block = 0; block < 3; ++block) packs_.pack(memory_weight(block), isa);
 }
 
 torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
                                                   SftRows rows, int64_t tile_rows,
                                                   const EdgeEmbedding* embed) {
   JP_CHECK(fused_applicable(node, edge),
-           "SftLayer::forward_fused_inplace: needs eval mode, no grad, CPU float32");
+           "SftLayer::forward_fused_inplace: needs prepared weights (prepare_inference), eval "
+           "mode, no grad, CPU float32");
   torch::NoGradGuard no_grad;
   const int64_t n = node.size(0);
   const int64_t dm = options_.d_model();
@@ -347,15 +331,15 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
       embed != nullptr ? embed->weight.t().contiguous() : torch::Tensor();  // [C, D_e]
 
   // Per-token terms, O(N D^2).
-  const auto& w = memory_linear_->weight;  // [D, D_e + 2D], columns [edge | x_j | x_i]
-  const auto w_mem = packed_weight(w.narrow(1, 0, de));  // W_e
-  const auto recv =
-      packed_linear(node_c.narrow(0, 0, recv_rows), w.narrow(1, de, dm), memory_linear_->bias)
-          .contiguous();                                                          // [R, D]
-  const auto send = packed_linear(node_c, w.narrow(1, de + dm, dm)).contiguous();  // [N, D]
-  const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();      // [R, H, D]
-  const auto w_edge =
-      options_.update_edge() ? packed_weight(edge_linear_->weight) : nullptr;  // W_pe [D_e, D]
+  const auto w_e = memory_weight(0), w_s = memory_weight(1), w_t = memory_weight(2);
+  const kernels::PackedB* w_mem = packs_.find(w_e);
+  const auto recv = packed_linear(node_c.narrow(0, 0, recv_rows), w_s, memory_linear_->bias,
+                                  packs_.find(w_s))
+                        .contiguous();                                              // [R, D]
+  const auto send = packed_linear(node_c, w_t, {}, packs_.find(w_t)).contiguous();  // [N, D]
+  const auto qk = folded_query(node_c.narrow(0, 0, recv_rows)).contiguous();        // [R, H, D]
+  const kernels::PackedB* w_edge =
+      options_.update_edge() ? edge_linear_->packed() : nullptr;  // W_pe [D_e, D]
 
   int64_t tile = tile_rows > 0 ? tile_rows : std::max<int64_t>(1, kTileBytes / (n * dm * 4));
   tile = std::min(tile, recv_rows);
@@ -367,10 +351,10 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   kt.send = fptr(send);
   kt.mem_gamma = fptr(memory_norm_->weight);
   kt.mem_beta = fptr(memory_norm_->bias);
-  kt.w_mem = w_mem.get();
+  kt.w_mem = w_mem;
   kt.senders = n;
   if (options_.update_edge()) {
-    kt.w_edge = w_edge.get();
+    kt.w_edge = w_edge;
     kt.edge_bias = fptr(edge_linear_->bias);
     kt.g_gamma = fptr(edge_norm_->weight);
     kt.g_beta = fptr(edge_norm_->bias);

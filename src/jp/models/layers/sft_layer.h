@@ -53,7 +53,7 @@ struct EdgeEmbedding {
   torch::Tensor beta;    // [D_e] LayerNorm bias
 };
 
-class SftLayerImpl : public torch::nn::Module {
+class SftLayerImpl : public torch::nn::Module, public InferencePacked {
  public:
   explicit SftLayerImpl(const SftLayerOptions& options);
 
@@ -64,7 +64,11 @@ class SftLayerImpl : public torch::nn::Module {
 
   // The literal reference: concat memory, nn.MultiheadAttention maths. All receivers.
   SftLayerOutput forward_reference(const torch::Tensor& node, const torch::Tensor& edge);
-  // Split memory projection + folded K/V attention (architecture.md §4); autograd-safe.
+  // Split memory projection + folded K/V attention (architecture.md §4); autograd-safe. One
+  // scene: node [N, D], edge [N, N, D_e] -> node [R, D], edge [R_e, N, D_e]. Or C copies of a
+  // scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge [C or 1, N, N, D_e]
+  // (1: shared by the copies) -> node [C, R, D], edge [C, R_e, N, D_e]. One body: a single scene
+  // runs as C = 1.
   SftLayerOutput forward_factorized(const torch::Tensor& node, const torch::Tensor& edge,
                                     SftRows rows = {});
   // The same maths with the N x N pair chain as one autograd function (layers/sft_train.h):
@@ -75,20 +79,16 @@ class SftLayerImpl : public torch::nn::Module {
                                      SftRows rows = {});
   // True when forward_fused_train takes these inputs (it runs forward_factorized otherwise).
   bool fused_train_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
-  // C copies of a scene at once (the CVAE decoder's K latent samples): node [C, N, D], edge
-  // [C or 1, N, N, D_e] receiver-major (1: shared by the copies). The factorised maths with a
-  // leading copy dimension; autograd-safe. Returns node [C, R, D], edge [C, R_e, N, D_e].
-  SftLayerOutput forward_batched(const torch::Tensor& node, const torch::Tensor& edge,
-                                 SftRows rows = {});
-  // Inference only (no grad, eval, CPU f32, contiguous inputs, D % 16 == 0): processes receiver
+  // Inference only (prepared: prepare_inference() in layers/packed_linear.h; no grad, eval, CPU
+  // f32, contiguous inputs, D % 16 == 0): processes receiver
   // rows in tiles of `tile_rows` through GEMM -> memory LN/ReLU -> attention -> edge GEMM ->
   // edge LN, overwriting `edge` rows j < rows.edge_receivers with the updated edge. With `embed`,
   // the rows of `edge` are first computed from the RPE (edge is then only an output buffer).
   // Returns the node outputs [R, D].
-  torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
-                                      SftRows rows, int64_t tile_rows,
-                                      const EdgeEmbedding* embed = nullptr);
-  // True when forward_fused_inplace may be used for these inputs in the current mode.
+  torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge, SftRows rows,
+                                      int64_t tile_rows, const EdgeEmbedding* embed = nullptr);
+  // True when forward_fused_inplace may be used for these inputs in the current mode, with the
+  // weights it needs packed and unchanged since.
   bool fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
 
   // The pair memory relu(LN(W [E ; x_j ; x_i] + b)) by the reference formula, receiver-major
@@ -97,25 +97,39 @@ class SftLayerImpl : public torch::nn::Module {
 
   const SftLayerOptions& options() const { return options_; }
 
+  void train(bool on = true) override;
+  // The blocks of the attention and memory weights the fused path multiplies by (the Linear
+  // children pack their own weights).
+  void pack_weights(kernels::KernelIsa isa) override;
+  void drop_packs() override { packs_.clear(); }
+  int64_t pack_count() const override { return packs_.size(); }
+
  private:
+  // W_q: rows 0..D-1 of the attention's in_proj_weight.
+  torch::Tensor query_weight() const;
+  // Column block of proj_memory.0's weight [D, D_e + 2D]: 0 = W_e (edge), 1 = W_s (receiver
+  // x_j), 2 = W_t (sender x_i).
+  torch::Tensor memory_weight(int64_t block) const;
   // FFN block and norms, shared by all paths: x = norm2(node + drop2(attn)); norm3(x + ffn(x)).
   torch::Tensor finish(const torch::Tensor& node_rows, const torch::Tensor& attn_out);
   // Head-folded query: qk[j, h, :] = W_k,h^T q_jh / sqrt(hd) (the q . b_k term is constant over
-  // senders and cancels in the softmax). [R, H, D].
+  // senders and cancels in the softmax). [..., R, D] -> [..., R, H, D].
   torch::Tensor folded_query(const torch::Tensor& node_rows);
   // The weights of the pair chain, as sft_pair_train() takes them.
   SftPairWeights pair_weights() const;
-  // o_jh = W_v,h agg_jh + b_v,h * weight_sum_jh, then out_proj; agg [R, H, D] -> [R, D].
+  // o_jh = W_v,h agg_jh + b_v,h * weight_sum_jh, then out_proj; agg [..., R, H, D] and
+  // weight_sum [..., R, H] (undefined: all ones) -> [..., R, D].
   torch::Tensor attention_output(const torch::Tensor& agg, const torch::Tensor& weight_sum);
 
   SftLayerOptions options_;
+  WeightPacks packs_;
   torch::nn::Sequential proj_memory_{nullptr};
   // proj_memory.0: [D, D_e + 2D], columns [E | x_j | x_i]
   PackedLinear memory_linear_{nullptr};
-  torch::nn::LayerNorm memory_norm_{nullptr};   // proj_memory.1
-  torch::nn::Sequential proj_edge_{nullptr};    // only with update_edge
-  PackedLinear edge_linear_{nullptr};           // proj_edge.0
-  torch::nn::LayerNorm edge_norm_{nullptr};     // proj_edge.1
+  torch::nn::LayerNorm memory_norm_{nullptr};  // proj_memory.1
+  torch::nn::Sequential proj_edge_{nullptr};   // only with update_edge
+  PackedLinear edge_linear_{nullptr};          // proj_edge.0
+  torch::nn::LayerNorm edge_norm_{nullptr};    // proj_edge.1
   torch::nn::LayerNorm norm_edge_{nullptr};
   MultiheadAttention multihead_attn_{nullptr};
   PackedLinear linear1_{nullptr};

@@ -3,6 +3,8 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
 
+#include <algorithm>
+
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
 
@@ -20,6 +22,12 @@ SymmetricFusionTransformerImpl::SymmetricFusionTransformerImpl(const SimplOption
     fusion_->push_back(layer);
     layers_.push_back(layer);
   }
+}
+
+bool SymmetricFusionTransformerImpl::fused_applicable(const torch::Tensor& node,
+                                                      const torch::Tensor& edge) const {
+  return std::all_of(layers_.begin(), layers_.end(),
+                     [&](const SftLayer& layer) { return layer->fused_applicable(node, edge); });
 }
 
 FusionNetImpl::FusionNetImpl(const SimplOptions& options)
@@ -70,8 +78,7 @@ torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,
     return rows;
   };
 
-  auto& first = fuse_scene->layer(0);
-  if (path_ == FusionPath::kFused && first->fused_applicable(tokens, rpe)) {
+  if (path_ == FusionPath::kFused && fuse_scene->fused_applicable(tokens, rpe)) {
     // In-cache tiles; the edge buffer is built by the first layer and updated in place.
     torch::NoGradGuard no_grad;
     auto* lin = proj_rpe_scene[0]->as<torch::nn::Linear>();
@@ -81,9 +88,8 @@ torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,
     auto edge = torch::empty({n, n, options_.d_rpe()}, tokens.options());
     auto x = tokens.contiguous();
     for (int64_t idx = 0; idx < layers; ++idx) {
-      x = fuse_scene->layer(idx)->forward_fused_inplace(x, edge, rows_for(idx),
-                                                        options_.fusion_tile_rows(),
-                                                        idx == 0 ? &embed : nullptr);
+      x = fuse_scene->layer(idx)->forward_fused_inplace(
+          x, edge, rows_for(idx), options_.fusion_tile_rows(), idx == 0 ? &embed : nullptr);
     }
     return x;
   }
@@ -115,9 +121,8 @@ FusionOutput FusionNetImpl::forward(const torch::Tensor& actors, const torch::Te
     const int64_t na = num_actors[b];
     const int64_t nl = num_lanes[b];
     JP_CHECK(na >= 1, "FusionNet: scene ", b, " has no actors");
-    auto tokens = torch::cat({actor_tokens.narrow(0, actor_offset, na),
-                              lane_tokens.narrow(0, lane_offset, nl)},
-                             0);
+    auto tokens = torch::cat(
+        {actor_tokens.narrow(0, actor_offset, na), lane_tokens.narrow(0, lane_offset, nl)}, 0);
     auto out = fuse_scene_tokens(tokens, rpe[b], na, need_lanes);
     actors_out.push_back(out.narrow(0, 0, na));
     if (need_lanes) lanes_out.push_back(out.narrow(0, na, nl));

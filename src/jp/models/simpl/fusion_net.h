@@ -22,6 +22,8 @@ class SymmetricFusionTransformerImpl : public torch::nn::Module {
 
   int64_t num_layers() const { return static_cast<int64_t>(layers_.size()); }
   SftLayer& layer(int64_t idx) { return layers_.at(static_cast<size_t>(idx)); }
+  // True when every layer can take the fused inference path for these inputs (prepared weights).
+  bool fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
 
  private:
   torch::nn::ModuleList fusion_{nullptr};
