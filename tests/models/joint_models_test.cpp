@@ -11,6 +11,7 @@
 #include "jp/models/cvae/cvae_model.h"
 #include "jp/models/decoders/anchor_transformer_decoder.h"
 #include "jp/models/decoders/multi_mlp_decoder.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/layers/sft_layer.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/simpl/simpl_model.h"
@@ -182,6 +183,38 @@ TEST(SftLayer, CopiesEqualOneCopyAtATime) {
     const auto one = layer->forward_factorized(node[c], edge[0], rows);
     EXPECT_LT(jp::testing::max_abs_diff(batched.node[c], one.node), 1e-5);
     EXPECT_LT(jp::testing::max_abs_diff(batched.edge[c], one.edge), 1e-5);
+  }
+}
+
+// The CVAE decoder's copies share their first layer's memory GEMM (project_edge): the fused
+// layer reading it gives the rows it would compute, for every ISA, partial row blocks and tiles,
+// and with the in-place edge update of some rows.
+TEST(SftLayer, SharedEdgeProjectionGivesTheSameOutputs) {
+  for (auto isa :
+       {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2, kernels::KernelIsa::kAvx512}) {
+    if (!kernels::isa_supported(isa)) continue;
+    SCOPED_TRACE(kernels::isa_name(isa));
+    torch::manual_seed(6);
+    SftLayer layer(SftLayerOptions(32, 16).d_ffn(64).n_head(8).dropout(0.0).update_edge(true));
+    prepare_inference(*layer, isa);
+    torch::NoGradGuard no_grad;
+    const int64_t n = 13;
+    const auto node = torch::randn({n, 32});
+    const auto edge = torch::randn({n, n, 16});
+    SftRows rows;
+    rows.edge_receivers = 5;
+    auto plain_edge = edge.clone(), shared_edge = edge.clone();
+    const auto projection = layer->project_edge(edge);
+    ASSERT_EQ(projection.sizes(), torch::IntArrayRef({n, n, 32}));
+    const auto plain = layer->forward_fused_inplace(node, plain_edge, rows, 4);
+    const auto shared =
+        layer->forward_fused_inplace(node, shared_edge, rows, 4, nullptr, &projection);
+    EXPECT_LT(jp::testing::max_abs_diff(plain, shared), 1e-6);
+    EXPECT_LT(jp::testing::max_abs_diff(plain_edge, shared_edge), 1e-6);
+    EXPECT_GT(jp::testing::max_abs_diff(plain_edge, edge), 1e-3);  // rows were updated
+    const auto wrong = torch::zeros({n, n, 16});
+    EXPECT_THROW(layer->forward_fused_inplace(node, shared_edge, rows, 4, nullptr, &wrong),
+                 std::exception);
   }
 }
 

@@ -144,15 +144,20 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       // CPU inference: the copies go through the fused kernels one after another, each with the
       // shared edge copied into one reused buffer that its layers update in place, so the
       // working set stays [N, N, D_e] instead of [C, N, N, D_e] intermediates.
+      // The first layer of every copy sees the same edge, so its memory GEMM E W_e^T (the
+      // largest term, N^2 D_e D) is computed once for all copies (exact: the same rows).
       torch::NoGradGuard no_grad;
       auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
+      const torch::Tensor projection =
+          copies > 1 ? stack->layer(0)->project_edge(shared_edge) : torch::Tensor();
       std::vector<torch::Tensor> copies_out;
       for (int64_t c = 0; c < copies; ++c) {
         buffer.copy_(shared_edge);
         auto xc = x.select(0, c).contiguous();
         for (int64_t idx = 0; idx < layers; ++idx) {
-          xc = stack->layer(idx)->forward_fused_inplace(xc, buffer, rows_for(idx),
-                                                        options_.simpl().fusion_tile_rows());
+          xc = stack->layer(idx)->forward_fused_inplace(
+              xc, buffer, rows_for(idx), options_.simpl().fusion_tile_rows(), nullptr,
+              idx == 0 && projection.defined() ? &projection : nullptr);
         }
         copies_out.push_back(xc);  // [N_a, D]
       }

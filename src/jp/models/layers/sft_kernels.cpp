@@ -379,7 +379,11 @@ JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
   const int64_t dm = t.w_mem->n;
   const int64_t pairs = t.rows * t.senders;
   if constexpr (!T::kFused) {
-    gemm_impl<T>(t.edge, pairs, *t.w_mem, nullptr, t.mem);
+    if (t.edge_projection != nullptr) {
+      std::copy(t.edge_projection, t.edge_projection + pairs * dm, t.mem);
+    } else {
+      gemm_impl<T>(t.edge, pairs, *t.w_mem, nullptr, t.mem);
+    }
     memory_block<V>(t.mem, 0, pairs, t.senders, t.recv, t.send, t.mem_gamma, t.mem_beta, dm, t.eps);
     if (t.edge_pairs > 0) {
       thread_local std::vector<float> g;
@@ -401,7 +405,16 @@ JP_INLINE void memory_edge_impl(const MemoryEdgeTile& t) {
     float* m_rows = t.mem + t0 * dm;
     // The block's memory rows (when partial, in c_pad: zero-padded rows the edge GEMM can read).
     float* m_blk = m_rows;
-    if (count == MR) {
+    if (t.edge_projection != nullptr) {
+      // The GEMM's rows were computed once for several calls: copy them (zero-padded when
+      // partial, as the edge GEMM below reads MR rows).
+      const float* p_rows = t.edge_projection + t0 * dm;
+      if (count < MR) {
+        m_blk = c_pad;
+        std::fill(c_pad + count * dm, c_pad + MR * dm, 0.f);
+      }
+      std::copy(p_rows, p_rows + count * dm, m_blk);
+    } else if (count == MR) {
       row_block<T>(e_rows, *t.w_mem, m_rows);
     } else {
       std::fill(a_pad, a_pad + MR * de, 0.f);

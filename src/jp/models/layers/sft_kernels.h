@@ -68,6 +68,9 @@ struct MemoryEdgeTile {
   const float* e_gamma = nullptr;
   const float* e_beta = nullptr;
   float eps = 1e-5f;
+  // When not null: edge[t, :] W_e^T for the tile's pairs, [rows * senders, D], computed once for
+  // several calls on the same edge rows (the CVAE decoder's copies); the memory GEMM is skipped.
+  const float* edge_projection = nullptr;
 };
 void memory_edge_rows(const MemoryEdgeTile& tile);
 

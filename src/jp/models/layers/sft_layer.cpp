@@ -303,7 +303,8 @@ void SftLayerImpl::pack_weights(kernels::KernelIsa isa) {
 
 torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
                                                   SftRows rows, int64_t tile_rows,
-                                                  const EdgeEmbedding* embed) {
+                                                  const EdgeEmbedding* embed,
+                                                  const torch::Tensor* edge_projection) {
   JP_CHECK(fused_applicable(node, edge),
            "SftLayer::forward_fused_inplace: needs prepared weights (prepare_inference), eval "
            "mode, no grad, CPU float32");
@@ -325,6 +326,13 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
     JP_CHECK(embed->rpe.is_contiguous() && embed->rpe.size(0) == n && embed->rpe.size(1) == n &&
                  embed->weight.size(0) == de,
              "SftLayer: bad edge embedding inputs");
+  }
+  if (edge_projection != nullptr) {
+    JP_CHECK(embed == nullptr && edge_projection->is_contiguous() &&
+                 edge_projection->scalar_type() == torch::kFloat && edge_projection->dim() == 3 &&
+                 edge_projection->size(0) == n && edge_projection->size(1) == n &&
+                 edge_projection->size(2) == dm,
+             "SftLayer: the edge projection must be a contiguous float [N, N, D] (project_edge)");
   }
   const int64_t channels = embed != nullptr ? embed->rpe.size(2) : 0;
   const torch::Tensor embed_wt =
@@ -388,6 +396,8 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
       t.recv = fptr(recv) + j0 * dm;
       t.rows = rt;
       t.edge_pairs = std::clamp<int64_t>(edge_rows - j0, 0, rt) * n;
+      t.edge_projection =
+          edge_projection != nullptr ? fptr(*edge_projection) + j0 * n * dm : nullptr;
       kernels::memory_edge_rows(t);
       auto agg_rows = agg.narrow(0, j0, rt);
       if (!bmm_attention) {
@@ -404,6 +414,14 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
     }
   });
   return finish(node_c.narrow(0, 0, recv_rows), attention_output(agg, torch::Tensor()));
+}
+
+torch::Tensor SftLayerImpl::project_edge(const torch::Tensor& edge) {
+  JP_CHECK(edge.dim() == 3 && edge.size(2) == options_.d_edge() && fused_applicable(edge, edge),
+           "SftLayer::project_edge: needs prepared weights and a CPU float [N, N, D_e] edge");
+  torch::NoGradGuard no_grad;
+  const auto w_e = memory_weight(0);
+  return packed_linear(edge.contiguous(), w_e, {}, packs_.find(w_e));  // [N, N, D]
 }
 
 }  // namespace jp::models

@@ -85,8 +85,14 @@ class SftLayerImpl : public torch::nn::Module, public InferencePacked {
   // edge LN, overwriting `edge` rows j < rows.edge_receivers with the updated edge. With `embed`,
   // the rows of `edge` are first computed from the RPE (edge is then only an output buffer).
   // Returns the node outputs [R, D].
+  // With `edge_projection` (project_edge() of the current edge, not with `embed`) the memory GEMM
+  // E W_e^T is read instead of computed: several calls on the same edge (the CVAE decoder's K
+  // copies, whose first layer sees the same edge) compute it once.
   torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge, SftRows rows,
-                                      int64_t tile_rows, const EdgeEmbedding* embed = nullptr);
+                                      int64_t tile_rows, const EdgeEmbedding* embed = nullptr,
+                                      const torch::Tensor* edge_projection = nullptr);
+  // E W_e^T for edge [N, N, D_e] receiver-major: [N, N, D] (fused_applicable inputs only).
+  torch::Tensor project_edge(const torch::Tensor& edge);
   // True when forward_fused_inplace may be used for these inputs in the current mode, with the
   // weights it needs packed and unchanged since.
   bool fused_applicable(const torch::Tensor& node, const torch::Tensor& edge) const;
