@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
 #include "jp/models/precision.h"
@@ -150,9 +152,18 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
       const torch::Tensor projection =
           copies > 1 ? stack->layer(0)->project_edge(shared_edge) : torch::Tensor();
+      // Edge rows the layers overwrite in place: only those are restored between copies.
+      int64_t dirty = 0;
+      for (int64_t idx = 0; idx < layers; ++idx) {
+        if (!stack->layer(idx)->options().update_edge()) continue;
+        const SftRows rows = rows_for(idx);
+        const int64_t receivers = rows.receivers < 0 ? x.size(1) : rows.receivers;
+        dirty = std::max(dirty, rows.edge_receivers < 0 ? receivers : rows.edge_receivers);
+      }
+      buffer.copy_(shared_edge);
       std::vector<torch::Tensor> copies_out;
       for (int64_t c = 0; c < copies; ++c) {
-        buffer.copy_(shared_edge);
+        if (c > 0 && dirty > 0) buffer.narrow(0, 0, dirty).copy_(shared_edge.narrow(0, 0, dirty));
         auto xc = x.select(0, c).contiguous();
         for (int64_t idx = 0; idx < layers; ++idx) {
           xc = stack->layer(idx)->forward_fused_inplace(
