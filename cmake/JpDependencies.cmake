@@ -25,6 +25,13 @@ if(JP_WITH_TORCH)
   # TORCH_CXX_FLAGS carries the ABI define of the LibTorch build.
   separate_arguments(_jp_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
   target_compile_options(jp_torch INTERFACE ${_jp_torch_flags})
+  # at::parallel_for is a header template: it splits work over torch's OpenMP threads only in code
+  # compiled with OpenMP (ATen/ParallelOpenMP.h tests _OPENMP); without it every parallel_for of
+  # ours ran on the calling thread alone, whatever --threads said. LibTorch's CMake config does
+  # not add the flag; both LibTorch builds we support use GCC's libgomp (Debian's the system's,
+  # the wheel its bundled copy of the same soname, found first through LibTorch's RPATH).
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  target_link_libraries(jp_torch INTERFACE OpenMP::OpenMP_CXX)
   # The wheel's CUDA libraries (cuDNN, NCCL, cuBLAS, the CUDA runtime, ...) are separate PyPI
   # packages beside it, under site-packages/nvidia/*/lib, which libtorch_cuda finds through its
   # RPATH. A CUDA toolkit on the machine may hold older libraries of the same names (NCCL without

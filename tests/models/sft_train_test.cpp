@@ -161,8 +161,10 @@ TEST(SftTrainTest, PairFunctionDoesNotDependOnTheThreadCount) {
   EXPECT_TRUE(torch::equal(one.out.agg, two.out.agg));
   EXPECT_TRUE(torch::equal(one.out.edge, two.out.edge));
   for (size_t k = 0; k < one.grads.size(); ++k) {
-    // Per-chunk sums of the norm parameters and d_send are added in another grouping.
-    EXPECT_LT(rel_error(two.grads[k], one.grads[k]), 1e-6) << "input " << k;
+    // Per-chunk sums of the weight and norm-parameter gradients and of d_send are added in
+    // another grouping at two threads: float32 rounding of sums over 6,400 pairs, measured at
+    // 1.0e-6 to 1.4e-6 relative; the fast path's tolerance against ATen is 1e-5.
+    EXPECT_LT(rel_error(two.grads[k], one.grads[k]), 1e-5) << "input " << k;
   }
 }
 

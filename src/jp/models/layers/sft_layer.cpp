@@ -10,6 +10,7 @@
 #include "jp/core/check.h"
 #include "jp/models/layers/sft_kernels.h"
 #include "jp/models/layers/sft_train.h"
+#include "jp/models/parallel.h"
 
 namespace jp::models {
 
@@ -371,15 +372,17 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   }
   kt.eps = static_cast<float>(kNormEps);
 
-  // Tiles are independent (each writes its own edge rows and attention rows), so the threads of
-  // at::parallel_for take whole tiles, each with its own tile buffers.
+  // Tiles are independent (each writes its own edge rows and attention rows), so the threads
+  // take whole tiles, each with its own tile buffers. The tiles of the first edge_rows receivers
+  // (the actors) also run the edge update: they are dealt round-robin (parallel_strided), which
+  // keeps the threads' shares equal.
   const int64_t n_tiles = (recv_rows + tile - 1) / tile;
-  at::parallel_for(0, n_tiles, 1, [&](int64_t tile_begin, int64_t tile_end) {
+  parallel_strided(n_tiles, [&](int64_t first_tile, int64_t tile_stride) {
     auto mem_buf = torch::empty({tile * n, dm}, opts);
     auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     kernels::MemoryEdgeTile t = kt;
-    for (int64_t ti = tile_begin; ti < tile_end; ++ti) {
+    for (int64_t ti = first_tile; ti < n_tiles; ti += tile_stride) {
       const int64_t j0 = ti * tile;
       const int64_t rt = std::min(tile, recv_rows - j0);
       float* e_tile = edge.data_ptr<float>() + j0 * n * de;

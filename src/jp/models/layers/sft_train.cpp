@@ -13,6 +13,7 @@
 #include "jp/core/check.h"
 #include "jp/models/layers/sft_kernels.h"
 #include "jp/models/layers/sft_train_kernels.h"
+#include "jp/models/parallel.h"
 #include "jp/models/precision.h"
 
 namespace jp::models {
@@ -38,16 +39,17 @@ bool is_cpu_float(const torch::Tensor& t) {
 int64_t tile_rows(int64_t senders) { return std::max<int64_t>(1, kTilePairs / senders); }
 
 // Runs body(tile_begin_row, tile_rows, chunk) over row tiles of `rows` receivers with N senders,
-// tiles split across torch's intra-op threads in contiguous chunks; each chunk is numbered by its
-// first tile, so that per-chunk sums can be added in a fixed order afterwards.
+// tiles dealt round-robin to torch's intra-op threads (parallel_strided: the first rows, which
+// also update their edges, are shared evenly); `chunk` numbers the worker, so that per-chunk sums
+// can be added in a fixed order afterwards.
 template <typename Body>
 void for_tiles(int64_t rows, int64_t senders, Body body) {
   const int64_t tile = tile_rows(senders);
   const int64_t n_tiles = (rows + tile - 1) / tile;
-  at::parallel_for(0, n_tiles, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t ti = begin; ti < end; ++ti) {
+  parallel_strided(n_tiles, [&](int64_t first, int64_t stride) {
+    for (int64_t ti = first; ti < n_tiles; ti += stride) {
       const int64_t j0 = ti * tile;
-      body(j0, std::min(tile, rows - j0), begin);
+      body(j0, std::min(tile, rows - j0), first);
     }
   });
 }
@@ -290,7 +292,7 @@ class RpeEmbeddingFunction : public torch::autograd::Function<RpeEmbeddingFuncti
     auto e = torch::empty({n, n, de}, opts);
     const auto weight_t = weight.t().contiguous();  // [C, D_e]
     const float epsf = static_cast<float>(eps);
-    at::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
+    jp::models::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
       kernels::sft_rpe_embed_forward(cptr(rpe_rm) + begin * channels, cptr(weight_t), cptr(bias),
                                      cptr(gamma), cptr(beta), fptr(xhat) + begin * de,
                                      fptr(rstd) + begin, fptr(e) + begin * de, end - begin,
@@ -322,7 +324,7 @@ class RpeEmbeddingFunction : public torch::autograd::Function<RpeEmbeddingFuncti
     };
     std::mutex mutex;
     std::map<int64_t, Sums> sums;
-    at::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
+    jp::models::parallel_for(0, rows, kTilePairs, [&](int64_t begin, int64_t end) {
       Sums s{torch::zeros({de}, opts), torch::zeros({de}, opts), torch::zeros({de}, opts),
              torch::zeros({channels, de}, opts)};
       thread_local std::vector<float> d_x;
