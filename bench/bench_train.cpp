@@ -216,6 +216,7 @@ BENCHMARK(BM_TrainStepPath)
     ->ArgsProduct({{0, 1, 2}, {32}, {128}, {1}})
     ->ArgsProduct({{0, 1, 2}, {64}, {256}, {1}})
     ->Args({2, 16, 64, 2})
+    ->Args({2, 32, 128, 2})
     ->Args({2, 64, 256, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -10,6 +10,7 @@
 #include "jp/models/decoders/mlp_decoder.h"
 #include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
+#include "jp/models/threads.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -155,6 +156,21 @@ TEST(SimplModelTest, FusedPathIndependentOfTileSize) {
     auto model = make_model(3, SimplOptions().fusion_tile_rows(tile));
     EXPECT_LT(diff_outputs(ref, run(model, batch, FusionPath::kFused)).max(), 2e-5);
   }
+}
+
+// Two threads split the fused SFT's tiles, the packed GEMMs' rows and the ActorNet kernels'
+// actors dynamically (models/parallel.h): every output row is computed whole by one thread, so
+// the forward is the same at one and at two threads, whichever thread took which part.
+TEST(SimplModelTest, FusedForwardIsTheSameAtOneAndTwoThreads) {
+  auto model = make_model(8);
+  const auto batch = random_batch({{12, 61}, {3, 40}}, 9);
+  const auto one = run(model, batch, FusionPath::kFused);
+  jp::models::set_num_threads(2);
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto two = run(model, batch, FusionPath::kFused);
+    EXPECT_LT(diff_outputs(one, two).max(), 1e-6) << rep;
+  }
+  jp::models::set_num_threads(1);
 }
 
 TEST(SimplModelTest, FusedPathLeavesInputsUntouched) {

@@ -5,6 +5,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -112,32 +116,72 @@ TEST(ParallelForTest, SplitsOverTorchsThreadsWithTheCallersState) {
   EXPECT_EQ(chunks, (std::vector<std::pair<int64_t, int64_t>>{{0, 10}}));
 }
 
-// parallel_strided deals the items round-robin: every item once, item i on worker i % W.
-TEST(ParallelForTest, StridedDealsEveryItemOnceRoundRobin) {
+// parallel_dynamic: every item taken exactly once, at any thread count; parallel_chunks: the
+// chunks tile the range, each at least `grain` long but the last.
+TEST(ParallelForTest, DynamicTakesEveryItemOnceAndChunksTileTheRange) {
   for (const int threads : {1, 2}) {
     models::set_num_threads(threads);
-    for (const int64_t n : {1, 2, 7, 64}) {
-      std::vector<int> seen(static_cast<size_t>(n), 0);
-      std::vector<int64_t> worker(static_cast<size_t>(n), -1);
-      int64_t stride_seen = 0;
-      std::mutex mutex;
-      models::parallel_strided(n, [&](int64_t first, int64_t stride) {
-        for (int64_t i = first; i < n; i += stride) {
-          ++seen[static_cast<size_t>(i)];
-          worker[static_cast<size_t>(i)] = first;
-        }
-        std::lock_guard<std::mutex> lock(mutex);
-        stride_seen = stride;
+    for (const int64_t n : {1, 2, 7, 64, 1000}) {
+      std::vector<std::atomic<int>> seen(static_cast<size_t>(n));
+      models::parallel_dynamic(n, [&](models::WorkQueue& queue) {
+        for (int64_t i; queue.take(i);) seen[static_cast<size_t>(i)].fetch_add(1);
       });
-      const int64_t workers = std::min<int64_t>(threads, n);
-      EXPECT_EQ(stride_seen, workers) << n;
-      for (int64_t i = 0; i < n; ++i) {
-        EXPECT_EQ(seen[static_cast<size_t>(i)], 1) << n << " " << i;
-        EXPECT_EQ(worker[static_cast<size_t>(i)], i % workers) << n << " " << i;
+      for (int64_t i = 0; i < n; ++i) EXPECT_EQ(seen[static_cast<size_t>(i)].load(), 1) << n;
+
+      for (const int64_t grain : {1, 3, 100}) {
+        std::mutex mutex;
+        std::vector<std::pair<int64_t, int64_t>> chunks;
+        models::parallel_chunks(5, 5 + n, grain, [&](int64_t begin, int64_t end) {
+          std::lock_guard<std::mutex> lock(mutex);
+          chunks.emplace_back(begin, end);
+        });
+        std::sort(chunks.begin(), chunks.end());
+        ASSERT_FALSE(chunks.empty());
+        EXPECT_EQ(chunks.front().first, 5);
+        EXPECT_EQ(chunks.back().second, 5 + n);
+        for (size_t c = 0; c < chunks.size(); ++c) {
+          EXPECT_LT(chunks[c].first, chunks[c].second);
+          if (c + 1 < chunks.size()) {
+            EXPECT_EQ(chunks[c].second, chunks[c + 1].first);
+            EXPECT_GE(chunks[c].second - chunks[c].first, grain);
+          }
+        }
       }
     }
   }
   models::set_num_threads(1);
+}
+
+// Work sharing: a thread held up on one item does not hold up the rest. The thread that takes
+// item 0 blocks on it until the other thread has done every other item (with a static split in
+// halves the other thread could do only its half, and this would time out).
+TEST(ParallelForTest, DynamicLetsTheOtherThreadTakeTheRestWhileOneIsHeldUp) {
+  models::set_num_threads(2);
+  constexpr int64_t kItems = 40;
+  std::mutex mutex;
+  std::condition_variable done;
+  int64_t others_done = 0;
+  bool timed_out = false;
+  std::thread::id holder;
+  std::set<std::thread::id> others;
+  models::parallel_dynamic(kItems, [&](models::WorkQueue& queue) {
+    for (int64_t i; queue.take(i);) {
+      std::unique_lock<std::mutex> lock(mutex);
+      if (i == 0) {
+        holder = std::this_thread::get_id();
+        timed_out = !done.wait_for(lock, std::chrono::seconds(20),
+                                   [&] { return others_done == kItems - 1; });
+      } else {
+        ++others_done;
+        others.insert(std::this_thread::get_id());
+        done.notify_all();
+      }
+    }
+  });
+  models::set_num_threads(1);
+  EXPECT_FALSE(timed_out) << "the other thread did " << others_done << " of " << kItems - 1;
+  EXPECT_EQ(others_done, kItems - 1);
+  EXPECT_EQ(others.count(holder), 0u) << "the held-up thread did other items";
 }
 
 }  // namespace

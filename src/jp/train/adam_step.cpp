@@ -85,7 +85,7 @@ void adam_step(torch::optim::Adam& optimizer) {
       const float* gp = p.grad().data_ptr<float>();
       float* mp = state.exp_avg().data_ptr<float>();
       float* vp = state.exp_avg_sq().data_ptr<float>();
-      jp::models::parallel_for(0, p.numel(), 1 << 16, [&](int64_t begin, int64_t end) {
+      jp::models::parallel_chunks(0, p.numel(), 1 << 16, [&](int64_t begin, int64_t end) {
         update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2, one_b2,
                wd, sqrt_c2, eps, neg_step);
       });

@@ -119,7 +119,7 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
   auto col = at::empty({batch * out_length, 3 * channels}, x.options());
   const float* xp = x.data_ptr<float>();
   float* cp = col.data_ptr<float>();
-  jp::models::parallel_for(0, batch, kGrain, [&](int64_t begin, int64_t end) {
+  parallel_chunks(0, batch, kGrain, [&](int64_t begin, int64_t end) {
     kernels::conv3_im2col(xp + begin * length * channels, cp + begin * out_length * 3 * channels,
                           end - begin, length, channels, stride);
   });
@@ -146,7 +146,7 @@ torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,
   const float* beta = norm.bias.data_ptr<float>();
   const auto eps = static_cast<float>(norm.options.eps());
   const int64_t n = length * channels;
-  jp::models::parallel_for(0, batch, kGrain, [&](int64_t begin, int64_t end) {
+  parallel_chunks(0, batch, kGrain, [&](int64_t begin, int64_t end) {
     kernels::group_norm1(xp + begin * n, yp + begin * (length - from) * channels, gamma, beta,
                          rp != nullptr ? rp + begin * n : nullptr, end - begin, length, channels,
                          eps, relu, from);

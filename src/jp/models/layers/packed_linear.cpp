@@ -134,7 +134,7 @@ torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w, cons
   const float* xp = xc.data_ptr<float>();
   const float* bp = bc.defined() ? bc.data_ptr<float>() : nullptr;
   float* yp = y.data_ptr<float>();
-  jp::models::parallel_for(0, m, kRowGrain, [&](int64_t begin, int64_t end) {
+  parallel_chunks(0, m, kRowGrain, [&](int64_t begin, int64_t end) {
     kernels::gemm(xp + begin * k, end - begin, *packed, yp + begin * n, bp);
   });
   return y;

@@ -373,16 +373,15 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   kt.eps = static_cast<float>(kNormEps);
 
   // Tiles are independent (each writes its own edge rows and attention rows), so the threads
-  // take whole tiles, each with its own tile buffers. The tiles of the first edge_rows receivers
-  // (the actors) also run the edge update: they are dealt round-robin (parallel_strided), which
-  // keeps the threads' shares equal.
+  // take whole tiles, one at a time from a shared queue (parallel_dynamic), each thread with its
+  // own tile buffers. The outputs do not depend on which thread computes a tile.
   const int64_t n_tiles = (recv_rows + tile - 1) / tile;
-  parallel_strided(n_tiles, [&](int64_t first_tile, int64_t tile_stride) {
+  parallel_dynamic(n_tiles, [&](WorkQueue& tiles) {
     auto mem_buf = torch::empty({tile * n, dm}, opts);
     auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     kernels::MemoryEdgeTile t = kt;
-    for (int64_t ti = first_tile; ti < n_tiles; ti += tile_stride) {
+    for (int64_t ti; tiles.take(ti);) {
       const int64_t j0 = ti * tile;
       const int64_t rt = std::min(tile, recv_rows - j0);
       float* e_tile = edge.data_ptr<float>() + j0 * n * de;

@@ -38,18 +38,24 @@ bool is_cpu_float(const torch::Tensor& t) {
 // Receiver rows per tile for N senders.
 int64_t tile_rows(int64_t senders) { return std::max<int64_t>(1, kTilePairs / senders); }
 
-// Runs body(tile_begin_row, tile_rows, chunk) over row tiles of `rows` receivers with N senders,
-// tiles dealt round-robin to torch's intra-op threads (parallel_strided: the first rows, which
-// also update their edges, are shared evenly); `chunk` numbers the worker, so that per-chunk sums
-// can be added in a fixed order afterwards.
+// Runs body(tile_begin_row, tile_rows, block) over row tiles of `rows` receivers with N senders.
+// The tiles form a fixed number of blocks of consecutive tiles (about 8 per thread), which
+// torch's threads take dynamically (parallel_dynamic: the faster thread takes more, and the first
+// rows, which also update their edges, even out). `block` numbers the block, so that per-block
+// sums can be added in block order afterwards: the same grouping at one thread count whichever
+// thread ran a block.
 template <typename Body>
 void for_tiles(int64_t rows, int64_t senders, Body body) {
   const int64_t tile = tile_rows(senders);
   const int64_t n_tiles = (rows + tile - 1) / tile;
-  parallel_strided(n_tiles, [&](int64_t first, int64_t stride) {
-    for (int64_t ti = first; ti < n_tiles; ti += stride) {
-      const int64_t j0 = ti * tile;
-      body(j0, std::min(tile, rows - j0), first);
+  const int64_t threads = std::max(1, at::get_num_threads());
+  const int64_t blocks = threads <= 1 ? 1 : std::min<int64_t>(n_tiles, 8 * threads);
+  parallel_dynamic(blocks, [&](WorkQueue& queue) {
+    for (int64_t b; queue.take(b);) {
+      for (int64_t ti = b * n_tiles / blocks; ti < (b + 1) * n_tiles / blocks; ++ti) {
+        const int64_t j0 = ti * tile;
+        body(j0, std::min(tile, rows - j0), b);
+      }
     }
   });
 }
