@@ -15,6 +15,7 @@
 #include "jp/models/layers/sft_layer.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/simpl/simpl_model.h"
+#include "jp/models/threads.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -355,6 +356,34 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
   EXPECT_GT(
       jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)),
       1e-4);
+}
+
+// At two threads the decoder's copies are shared out whole, one thread per copy
+// (parallel_dynamic): every copy gives the numbers of the one-thread run, and the copies come back
+// in their order.
+TEST(Cvae, FusedInferenceIsTheSameAtOneAndTwoThreads) {
+  ModelConfig spec = small_config();
+  spec.kind = ModelKind::kCvae;
+  spec.latent_dim = 8;
+  spec.cvae_sft_layers = 2;
+  torch::manual_seed(3);
+  auto model = make_model(spec);
+  model->prepare_inference();
+  torch::NoGradGuard no_grad;
+  const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
+  ForwardOptions opts;
+  opts.num_samples = 6;
+  model->set_fusion_path(FusionPath::kFused);
+  torch::manual_seed(4);
+  const auto one = model->forward(batch, opts);
+  jp::models::set_num_threads(2);
+  for (int rep = 0; rep < 3; ++rep) {
+    torch::manual_seed(4);
+    const auto two = model->forward(batch, opts);
+    EXPECT_TRUE(torch::equal(one.trajectories, two.trajectories)) << rep;
+    EXPECT_TRUE(torch::equal(one.scene_probs, two.scene_probs)) << rep;
+  }
+  jp::models::set_num_threads(1);
 }
 
 // Training on the CPU: the posterior's copy (and the prior) through the fused training path gives

@@ -6,6 +6,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
+#include "jp/models/parallel.h"
 #include "jp/models/precision.h"
 #include "jp/models/simpl/simpl_model.h"
 
@@ -149,7 +150,6 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       // The first layer of every copy sees the same edge, so its memory GEMM E W_e^T (the
       // largest term, N^2 D_e D) is computed once for all copies (exact: the same rows).
       torch::NoGradGuard no_grad;
-      auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
       const torch::Tensor projection =
           copies > 1 ? stack->layer(0)->project_edge(shared_edge) : torch::Tensor();
       // Edge rows the layers overwrite in place: only those are restored between copies.
@@ -160,18 +160,31 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
         const int64_t receivers = rows.receivers < 0 ? x.size(1) : rows.receivers;
         dirty = std::max(dirty, rows.edge_receivers < 0 ? receivers : rows.edge_receivers);
       }
-      buffer.copy_(shared_edge);
-      std::vector<torch::Tensor> copies_out;
-      for (int64_t c = 0; c < copies; ++c) {
-        if (c > 0 && dirty > 0) buffer.narrow(0, 0, dirty).copy_(shared_edge.narrow(0, 0, dirty));
-        auto xc = x.select(0, c).contiguous();
-        for (int64_t idx = 0; idx < layers; ++idx) {
-          xc = stack->layer(idx)->forward_fused_inplace(
-              xc, buffer, rows_for(idx), options_.simpl().fusion_tile_rows(), nullptr,
-              idx == 0 && projection.defined() ? &projection : nullptr);
+      // With several threads the copies themselves are shared out (parallel_dynamic), each
+      // thread with its own edge buffer, and each copy runs whole on one thread (its kernels see
+      // the parallel region and stay on it): the copies are independent, so this scales where
+      // splitting each copy's small layers would not, and every copy's numbers are those of one
+      // thread.
+      std::vector<torch::Tensor> copies_out(static_cast<size_t>(copies));
+      parallel_dynamic(copies, [&](WorkQueue& queue) {
+        auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
+        bool fresh = true;
+        for (int64_t c; queue.take(c);) {
+          if (fresh) {
+            buffer.copy_(shared_edge);
+            fresh = false;
+          } else if (dirty > 0) {
+            buffer.narrow(0, 0, dirty).copy_(shared_edge.narrow(0, 0, dirty));
+          }
+          auto xc = x.select(0, c).contiguous();
+          for (int64_t idx = 0; idx < layers; ++idx) {
+            xc = stack->layer(idx)->forward_fused_inplace(
+                xc, buffer, rows_for(idx), options_.simpl().fusion_tile_rows(), nullptr,
+                idx == 0 && projection.defined() ? &projection : nullptr);
+          }
+          copies_out[static_cast<size_t>(c)] = xc;  // [N_a, D]
         }
-        copies_out.push_back(xc);  // [N_a, D]
-      }
+      });
       out.push_back(torch::stack(copies_out));  // [C, N_a, D]
     } else if (fusion_path_ == FusionPath::kFused &&
                stack->layer(0)->fused_train_applicable(x.select(0, 0), shared_edge)) {
