@@ -28,10 +28,19 @@ if(JP_WITH_TORCH)
   # at::parallel_for is a header template: it splits work over torch's OpenMP threads only in code
   # compiled with OpenMP (ATen/ParallelOpenMP.h tests _OPENMP); without it every parallel_for of
   # ours ran on the calling thread alone, whatever --threads said. LibTorch's CMake config does
-  # not add the flag; both LibTorch builds we support use GCC's libgomp (Debian's the system's,
-  # the wheel its bundled copy of the same soname, found first through LibTorch's RPATH).
+  # not add the flag. Our code must use LibTorch's own OpenMP runtime, whose thread count
+  # at::set_num_threads sets: Debian's LibTorch uses the system's libgomp; the wheel bundles its
+  # own copy (torch/lib/libgomp.so.1), which we then link instead of the compiler's.
   find_package(OpenMP REQUIRED COMPONENTS CXX)
-  target_link_libraries(jp_torch INTERFACE OpenMP::OpenMP_CXX)
+  find_file(JP_TORCH_BUNDLED_GOMP libgomp.so.1 PATHS "${TORCH_INSTALL_PREFIX}/lib" NO_DEFAULT_PATH)
+  if(JP_TORCH_BUNDLED_GOMP)
+    separate_arguments(_jp_omp_flags UNIX_COMMAND "${OpenMP_CXX_FLAGS}")
+    target_compile_options(jp_torch INTERFACE ${_jp_omp_flags})
+    target_link_libraries(jp_torch INTERFACE "${JP_TORCH_BUNDLED_GOMP}")
+    message(STATUS "OpenMP: LibTorch's bundled runtime ${JP_TORCH_BUNDLED_GOMP}")
+  else()
+    target_link_libraries(jp_torch INTERFACE OpenMP::OpenMP_CXX)
+  endif()
   # The wheel's CUDA libraries (cuDNN, NCCL, cuBLAS, the CUDA runtime, ...) are separate PyPI
   # packages beside it, under site-packages/nvidia/*/lib, which libtorch_cuda finds through its
   # RPATH. A CUDA toolkit on the machine may hold older libraries of the same names (NCCL without
