@@ -1,5 +1,6 @@
-// at::parallel_for for our kernels: the same split of [begin, end) over torch's intra-op threads,
-// with the caller's thread-local state in every worker.
+// How our kernels use torch's intra-op threads: at::parallel_for with the caller's thread-local
+// state in every worker (parallel_for), and work sharing over it (parallel_dynamic,
+// parallel_chunks).
 #pragma once
 
 #include <ATen/Parallel.h>
@@ -65,8 +66,8 @@ class WorkQueue {
 // 1.5x apart on one process's two threads: BENCHMARKS.md) takes fewer items instead of holding
 // up the others, and items of unequal cost (the fused SFT's actor rows, which also update their
 // edges) even out. Which thread computes an item varies from run to run: use it for items whose
-// results do not depend on it (each writes its own rows), or sum per item group in a fixed order
-// (parallel_blocks).
+// results do not depend on it (each writes its own rows), or keep one sum per item and add them
+// in item order (the fused training path's per-block gradient sums do).
 template <class F>
 void parallel_dynamic(int64_t n, const F& worker) {
   if (n <= 0) return;

@@ -167,12 +167,11 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       // thread.
       std::vector<torch::Tensor> copies_out(static_cast<size_t>(copies));
       parallel_dynamic(copies, [&](WorkQueue& queue) {
-        auto buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
-        bool fresh = true;
+        torch::Tensor buffer;  // allocated at this thread's first copy
         for (int64_t c; queue.take(c);) {
-          if (fresh) {
+          if (!buffer.defined()) {
+            buffer = torch::empty_like(shared_edge, torch::MemoryFormat::Contiguous);
             buffer.copy_(shared_edge);
-            fresh = false;
           } else if (dirty > 0) {
             buffer.narrow(0, 0, dirty).copy_(shared_edge.narrow(0, 0, dirty));
           }
