@@ -329,26 +329,36 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
       1e-5);
 }
 
-// CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
-// with a copy dimension, for the prior and the decoder, with several scenes and samples.
-TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
+// A small CVAE prepared for the CPU kernels, with two SFT layers per stack (the first updates the
+// edges in place).
+auto prepared_small_cvae() {
   ModelConfig spec = small_config();
   spec.kind = ModelKind::kCvae;
   spec.latent_dim = 8;
-  spec.cvae_sft_layers = 2;  // the first layer updates the edges in place
+  spec.cvae_sft_layers = 2;
   torch::manual_seed(3);
   auto model = make_model(spec);
   model->prepare_inference();
+  return model;
+}
+
+// Its K = 6 forward on two random scenes, on one SFT path, with the same latent samples each call.
+ModelOutput small_cvae_forward(MotionModelImpl& model, FusionPath path) {
   torch::NoGradGuard no_grad;
   const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
   ForwardOptions opts;
   opts.num_samples = 6;
-  model->set_fusion_path(FusionPath::kFactorized);
+  model.set_fusion_path(path);
   torch::manual_seed(4);
-  const auto factorised = model->forward(batch, opts);
-  model->set_fusion_path(FusionPath::kFused);
-  torch::manual_seed(4);
-  const auto fused = model->forward(batch, opts);
+  return model.forward(batch, opts);
+}
+
+// CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
+// with a copy dimension, for the prior and the decoder, with several scenes and samples.
+TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
+  auto model = prepared_small_cvae();
+  const auto factorised = small_cvae_forward(*model, FusionPath::kFactorized);
+  const auto fused = small_cvae_forward(*model, FusionPath::kFused);
   EXPECT_EQ(fused.trajectories.sizes(), factorised.trajectories.sizes());
   EXPECT_LT(jp::testing::max_abs_diff(fused.trajectories, factorised.trajectories), 1e-4);
   EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
@@ -362,24 +372,11 @@ TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
 // (parallel_dynamic): every copy gives the numbers of the one-thread run, and the copies come back
 // in their order.
 TEST(Cvae, FusedInferenceIsTheSameAtOneAndTwoThreads) {
-  ModelConfig spec = small_config();
-  spec.kind = ModelKind::kCvae;
-  spec.latent_dim = 8;
-  spec.cvae_sft_layers = 2;
-  torch::manual_seed(3);
-  auto model = make_model(spec);
-  model->prepare_inference();
-  torch::NoGradGuard no_grad;
-  const auto batch = jp::testing::random_batch({{3, 6}, {5, 9}}, 8);
-  ForwardOptions opts;
-  opts.num_samples = 6;
-  model->set_fusion_path(FusionPath::kFused);
-  torch::manual_seed(4);
-  const auto one = model->forward(batch, opts);
+  auto model = prepared_small_cvae();
+  const auto one = small_cvae_forward(*model, FusionPath::kFused);
   jp::models::set_num_threads(2);
   for (int rep = 0; rep < 3; ++rep) {
-    torch::manual_seed(4);
-    const auto two = model->forward(batch, opts);
+    const auto two = small_cvae_forward(*model, FusionPath::kFused);
     EXPECT_TRUE(torch::equal(one.trajectories, two.trajectories)) << rep;
     EXPECT_TRUE(torch::equal(one.scene_probs, two.scene_probs)) << rep;
   }
