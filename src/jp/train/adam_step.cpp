@@ -1,6 +1,5 @@
 #include "jp/train/adam_step.h"
 
-#include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/csrc/autograd/variable.h>
 

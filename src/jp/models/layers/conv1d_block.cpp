@@ -1,7 +1,6 @@
 #include "jp/models/layers/conv1d_block.h"
 
 #include <ATen/ATen.h>
-#include <ATen/Parallel.h>
 #include <torch/autograd.h>
 #include <torch/version.h>
 

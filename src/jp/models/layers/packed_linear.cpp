@@ -1,6 +1,5 @@
 #include "jp/models/layers/packed_linear.h"
 
-#include <ATen/Parallel.h>
 
 #include <algorithm>
 #include <cstring>

@@ -1,7 +1,6 @@
 #include "jp/models/layers/sft_layer.h"
 
 #include <ATen/ATen.h>
-#include <ATen/Parallel.h>
 #include <torch/nn/modules/activation.h>
 
 #include <algorithm>
