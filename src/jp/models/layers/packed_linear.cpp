@@ -1,6 +1,5 @@
 #include "jp/models/layers/packed_linear.h"
 
-
 #include <algorithm>
 #include <cstring>
 #include <utility>
