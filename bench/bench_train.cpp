@@ -20,10 +20,12 @@
 //   reading.
 #include <benchmark/benchmark.h>
 #include <malloc.h>
+#include <sys/resource.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <optional>
@@ -35,6 +37,7 @@
 #include "jp/data/batch_loader.h"
 #include "jp/joint/recombination.h"
 #include "jp/losses/simpl_loss.h"
+#include "jp/models/layers/packed_linear.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
@@ -64,6 +67,13 @@ double status_mb(const char* field) {
     if (line.rfind(field, 0) == 0) return std::stod(line.substr(std::strlen(field) + 1)) / 1024.0;
   }
   return -1;
+}
+
+// Minor page faults of the process so far (each a page the kernel had to map and zero).
+double minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_minflt);
 }
 
 // Returns freed heap memory to the system and restarts the peak count at the resident size.
@@ -98,6 +108,8 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
   using Clock = std::chrono::steady_clock;
   double forward_s = 0, backward_s = 0, adam_s = 0;
   const double rss_before = reset_peak_rss();
+  double faults_first = 0;
+  const double faults_before = minor_faults();
   for (auto _ : state) {
     const auto t0 = Clock::now();
     const auto out = model->forward(batch);
@@ -115,8 +127,12 @@ void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64
     forward_s += std::chrono::duration<double>(t1 - t0).count();
     backward_s += std::chrono::duration<double>(t2 - t1).count();
     adam_s += std::chrono::duration<double>(t3 - t2).count();
+    if (faults_first == 0) faults_first = minor_faults() - faults_before;
   }
   const double n = static_cast<double>(state.iterations());
+  // Page faults per step after the first (which also faults Adam's state in): the pages a step
+  // takes afresh from the kernel instead of reusing the heap's.
+  if (n > 1) state.counters["faults"] = (minor_faults() - faults_before - faults_first) / (n - 1);
   state.counters["forward_ms"] = 1e3 * forward_s / n;
   state.counters["backward_ms"] = 1e3 * backward_s / n;
   state.counters["adam_ms"] = 1e3 * adam_s / n;
@@ -359,6 +375,41 @@ void BM_AdamStep(benchmark::State& state) {
   state.SetLabel(state.range(0) == 0 ? "torch Adam::step" : "train::adam_step");
 }
 BENCHMARK(BM_AdamStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// BM_LinearTrain/<impl>/<M>/<K>/<N>/<threads>: one Linear layer's forward and backward (y = x W^T
+// + b, the gradients of x, W and b) for M rows: impl 0 ATen (at::linear and its autograd:
+// OpenBLAS, which jp::models::set_num_threads keeps at one thread), 1 models::linear_train (the
+// packed kernels). Shapes: the SFT layers' FFN at 80 tokens (128 -> 256, 256 -> 128), a lane MLP
+// layer over 64 lanes x 10 points (64 -> 128), and 2048 rows of 128 -> 128 at 1 and 2 threads.
+void BM_LinearTrain(benchmark::State& state) {
+  jp::models::set_num_threads(static_cast<int>(state.range(4)));
+  torch::manual_seed(0);
+  const int64_t m = state.range(1), k = state.range(2), n = state.range(3);
+  auto x = torch::randn({m, k}).requires_grad_(true);
+  auto w = (torch::randn({n, k}) / std::sqrt(static_cast<double>(k))).requires_grad_(true);
+  auto b = torch::randn({n}).requires_grad_(true);
+  const auto dy = torch::randn({m, n});
+  const bool ours = state.range(0) == 1;
+  for (auto _ : state) {
+    auto y = ours ? jp::models::linear_train(x, w, b) : at::linear(x, w, b);
+    y.backward(dy);
+    benchmark::DoNotOptimize(w.grad().data_ptr<float>());
+    x.mutable_grad().reset();
+    w.mutable_grad().reset();
+    b.mutable_grad().reset();
+  }
+  const double flops = 6.0 * static_cast<double>(m * k * n);
+  state.counters["gflops"] = benchmark::Counter(flops * 1e-9 * static_cast<double>(state.iterations()),
+                                                benchmark::Counter::kIsRate);
+  state.SetLabel(ours ? "linear_train" : "aten");
+}
+BENCHMARK(BM_LinearTrain)
+    ->ArgsProduct({{0, 1}, {80}, {128}, {256}, {1}})
+    ->ArgsProduct({{0, 1}, {80}, {256}, {128}, {1}})
+    ->ArgsProduct({{0, 1}, {640}, {64}, {128}, {1}})
+    ->ArgsProduct({{0, 1}, {2048}, {128}, {128}, {1, 2}})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
 
 void BM_ForwardFused(benchmark::State& state) {
   jp::models::set_num_threads(1);

@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -231,6 +233,131 @@ TEST(PackedLinearTest, ThreadsSplitTheRowsWithTheSameResult) {
   auto two = packed_linear(x, w, b, packs.find(w));
   at::set_num_threads(before);
   EXPECT_TRUE(torch::equal(one, two));
+}
+
+// Relative difference |a - b| / |b| (Frobenius norms).
+double rel_diff(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.to(torch::kDouble) - b.to(torch::kDouble)).norm().item<double>() /
+         std::max(b.to(torch::kDouble).norm().item<double>(), 1e-30);
+}
+
+// The name of y's autograd node.
+std::string node_name(const torch::Tensor& y) {
+  return y.grad_fn() != nullptr ? y.grad_fn()->name() : std::string("none");
+}
+
+// Whether y comes from linear_train's autograd function (directly, or through the view that
+// restores the input's leading dimensions).
+bool from_linear_train(const torch::Tensor& y) {
+  auto node = y.grad_fn();
+  if (node != nullptr && node->name() == "ViewBackward0" && node->num_outputs() > 0) {
+    node = node->next_edge(0).function;
+  }
+  return node != nullptr && node->name().find("LinearTrainFunction") != std::string::npos;
+}
+
+TEST(PackedLinearTest, TrainingPathGivesTheGradientsOfLinear) {
+  torch::manual_seed(6);
+  struct Case {
+    std::vector<int64_t> x_sizes;
+    int64_t n;
+    bool bias, transposed_input;
+  };
+  // K % 16 == 0 runs every product on the packed kernels; other K take at::mm in the backward.
+  const std::vector<Case> cases = {
+      {{1, 128}, 128, true, false},   {{37, 64}, 16, true, false},   {{5, 7, 128}, 256, true, false},
+      {{300, 256}, 128, false, false}, {{9, 48}, 720, true, true},   {{50, 100}, 48, true, false},
+      {{3, 4, 5}, 32, false, false}};
+  for (const auto& c : cases) {
+    const int64_t k = c.x_sizes.back();
+    auto x0 = torch::randn(c.x_sizes);
+    if (c.transposed_input) x0 = torch::randn({k, c.x_sizes[0]}).t();  // non-contiguous
+    auto w0 = torch::randn({c.n, k}) / std::sqrt(static_cast<double>(k));
+    auto b0 = torch::randn({c.n});
+    auto dy = torch::randn(at::linear(x0, w0).sizes());
+    auto run = [&](bool ours) {
+      auto x = x0.clone().requires_grad_(true);
+      auto w = w0.clone().requires_grad_(true);
+      auto b = b0.clone().requires_grad_(true);
+      const torch::Tensor bias = c.bias ? b : torch::Tensor();
+      EXPECT_TRUE(linear_train_applies(x, w, bias));
+      auto y = ours ? linear_train(x, w, bias) : at::linear(x, w, bias);
+      if (ours) {
+        EXPECT_TRUE(from_linear_train(y)) << node_name(y);
+      }
+      (y * dy).sum().backward();
+      return std::vector<torch::Tensor>{y.detach(), x.grad(), w.grad(),
+                                        c.bias ? b.grad() : torch::zeros({1})};
+    };
+    const auto ours = run(true);
+    const auto aten = run(false);
+    const char* what[] = {"y", "d_x", "d_W", "d_b"};
+    for (size_t i = 0; i < ours.size(); ++i) {
+      ASSERT_EQ(ours[i].sizes(), aten[i].sizes()) << what[i];
+      EXPECT_LT(rel_diff(ours[i], aten[i]), 1e-5)
+          << what[i] << " for x " << x0.sizes() << ", N " << c.n;
+    }
+  }
+}
+
+TEST(PackedLinearTest, TrainingPathOnlyWhereItApplies) {
+  torch::manual_seed(7);
+  auto x = torch::randn({10, 32});
+  auto w = torch::randn({64, 32}, torch::requires_grad());
+  // Autograd needed: the training function; no gradient needed or under NoGradGuard: not.
+  EXPECT_TRUE(linear_train_applies(x, w));
+  EXPECT_FALSE(linear_train_applies(x, w.detach()));
+  {
+    torch::NoGradGuard no_grad;
+    EXPECT_FALSE(linear_train_applies(x, w));
+  }
+  // Widths the kernel cannot take (N % 16 != 0), double, a weight without unit column stride:
+  // ATen, with its gradients.
+  auto narrow = torch::randn({10, 32}, torch::requires_grad());
+  EXPECT_FALSE(linear_train_applies(x, narrow));
+  auto y = packed_linear(x, narrow, {}, nullptr);
+  EXPECT_NE(node_name(y).find("Mm"), std::string::npos) << node_name(y);
+  EXPECT_FALSE(linear_train_applies(x.to(torch::kDouble),
+                                    w.detach().to(torch::kDouble).requires_grad_()));
+  auto wt = torch::randn({32, 64}).t().requires_grad_();
+  EXPECT_FALSE(linear_train_applies(x, wt));
+  // Only the input requires grad: d_x alone, and it equals ATen's.
+  auto xg = x.clone().requires_grad_(true);
+  auto wd = w.detach();
+  ASSERT_TRUE(linear_train_applies(xg, wd));
+  packed_linear(xg, wd, {}, nullptr).sum().backward();
+  EXPECT_LT(rel_diff(xg.grad(), torch::ones({10, 64}).mm(wd)), 1e-5);
+  // packed_linear takes it from kTrainMinRows rows on, ATen below.
+  EXPECT_TRUE(from_linear_train(packed_linear(torch::randn({kTrainMinRows, 32}), w, {}, nullptr)));
+  EXPECT_TRUE(
+      from_linear_train(packed_linear(torch::randn({2, kTrainMinRows / 2, 32}), w, {}, nullptr)));
+  EXPECT_FALSE(
+      from_linear_train(packed_linear(torch::randn({kTrainMinRows - 1, 32}), w, {}, nullptr)));
+  // An empty input keeps its shape.
+  EXPECT_EQ(packed_linear(torch::randn({0, 32}), w, {}, nullptr).sizes(),
+            (std::vector<int64_t>{0, 64}));
+  EXPECT_EQ(linear_train(torch::randn({0, 32}), w, {}).sizes(), (std::vector<int64_t>{0, 64}));
+}
+
+TEST(PackedLinearTest, TrainingPathIsTheSameAtOneAndTwoThreads) {
+  torch::manual_seed(8);
+  auto x0 = torch::randn({1000, 128});
+  auto w0 = torch::randn({128, 128});
+  auto b0 = torch::randn({128});
+  auto run = [&](int threads) {
+    const int before = at::get_num_threads();
+    at::set_num_threads(threads);
+    auto x = x0.clone().requires_grad_(true);
+    auto w = w0.clone().requires_grad_(true);
+    auto b = b0.clone().requires_grad_(true);
+    auto y = packed_linear(x, w, b, nullptr);
+    (y * y).sum().backward();
+    at::set_num_threads(before);
+    return std::vector<torch::Tensor>{y.detach(), x.grad(), w.grad(), b.grad()};
+  };
+  const auto one = run(1);
+  const auto two = run(2);
+  for (size_t i = 0; i < one.size(); ++i) EXPECT_TRUE(torch::equal(one[i], two[i])) << i;
 }
 
 TEST(PackedLinearTest, ModuleKeepsTheLinearNamesAndMatchesIt) {

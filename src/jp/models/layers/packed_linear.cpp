@@ -6,6 +6,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/parallel.h"
+#include "jp/models/precision.h"
 
 namespace jp::models {
 
@@ -14,6 +15,11 @@ namespace {
 constexpr int64_t kMaxDim = 1024;
 // Rows per parallel chunk: enough that a chunk's GEMM dwarfs the fork.
 constexpr int64_t kRowGrain = 96;
+// Rows of x summed in registers per block of the weight gradient d_y^T x; the block sums are
+// added to d_W in row order. Blocked like a BLAS's K loop, which keeps the float32 rounding of a
+// sum over thousands of rows near ATen's (one running sum over all rows doubled the golden
+// gradient's deviation from the reference).
+constexpr int64_t kSumBlock = 256;
 
 bool cpu_float(const torch::Tensor& t) {
   return t.defined() && t.device().is_cpu() && t.scalar_type() == torch::kFloat &&
@@ -108,16 +114,116 @@ int64_t inference_pack_count(torch::nn::Module& root) {
   return count;
 }
 
-bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+namespace {
+
+bool shapes_take(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
   if (!cpu_float(x) || !packable(w) || x.dim() < 1 || x.size(-1) != w.size(1)) return false;
-  if (b.defined() && (!cpu_float(b) || b.dim() != 1 || b.size(0) != w.size(0))) return false;
-  const bool need_grad = torch::GradMode::is_enabled() && (x.requires_grad() || w.requires_grad() ||
-                                                           (b.defined() && b.requires_grad()));
-  return !need_grad;
+  return !b.defined() || (cpu_float(b) && b.dim() == 1 && b.size(0) == w.size(0));
+}
+
+bool grad_needed(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  return torch::GradMode::is_enabled() &&
+         (x.requires_grad() || w.requires_grad() || (b.defined() && b.requires_grad()));
+}
+
+using torch::autograd::AutogradContext;
+using torch::autograd::Variable;
+using torch::autograd::variable_list;
+
+// y [M, N] = x [M, K] W^T (+ b) with the rows split over torch's threads.
+void gemm_rows(const float* x, int64_t m, const kernels::PackedB& packed, const float* bias,
+               float* y) {
+  const int64_t k = packed.k, n = packed.n;
+  parallel_chunks(0, m, kRowGrain, [&](int64_t begin, int64_t end) {
+    kernels::gemm(x + begin * k, end - begin, packed, y + begin * n, bias);
+  });
+}
+
+// The training Linear: x [M, K] contiguous, W [N, K] (unit column stride), b [N] or empty.
+class LinearTrainFunction : public torch::autograd::Function<LinearTrainFunction> {
+ public:
+  static variable_list forward(AutogradContext* ctx, Variable x, Variable w, Variable b) {
+    const int64_t m = x.size(0), k = x.size(1), n = w.size(0);
+    const bool has_bias = b.numel() > 0;
+    const auto packed = kernels::pack_linear_weight(w.data_ptr<float>(), n, k, w.stride(0));
+    auto y = torch::empty({m, n}, x.options());
+    gemm_rows(x.data_ptr<float>(), m, packed, nullptr, y.data_ptr<float>());
+    if (has_bias) y.add_(b);
+    ctx->save_for_backward({x, w});
+    ctx->saved_data["has_bias"] = has_bias;
+    return {y};
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto& x = saved[0];
+    const auto& w = saved[1];
+    const bool has_bias = ctx->saved_data["has_bias"].toBool();
+    const int64_t m = x.size(0), k = x.size(1), n = w.size(0);
+    const auto dy = grads[0].contiguous();
+    const bool wide_k = k % 16 == 0;  // the packed kernels' output width
+    Variable dx, dw, db;
+    if (ctx->needs_input_grad(0)) {
+      if (wide_k) {
+        // d_x = d_y W: B = W [N, K] is the "Linear weight" W^T [K, N] packed.
+        const auto w_t = w.t().contiguous();
+        const auto packed = kernels::pack_linear_weight(w_t.data_ptr<float>(), k, n, n);
+        dx = torch::empty({m, k}, x.options());
+        gemm_rows(dy.data_ptr<float>(), m, packed, nullptr, dx.data_ptr<float>());
+      } else {
+        dx = at::mm(dy, w);
+      }
+    }
+    if (ctx->needs_input_grad(1)) {
+      if (wide_k) {
+        // d_W [N, K] = d_y^T x, each chunk of d_W's rows summed over all M rows of x in order.
+        dw = torch::zeros({n, k}, x.options());
+        const float* dyp = dy.data_ptr<float>();
+        const float* xp = x.data_ptr<float>();
+        float* dwp = dw.data_ptr<float>();
+        parallel_chunks(0, n, 16, [&](int64_t begin, int64_t end) {
+          for (int64_t r0 = 0; r0 < m; r0 += kSumBlock) {
+            kernels::gemm_tn_acc(dyp + r0 * n + begin, n, xp + r0 * k, k, dwp + begin * k,
+                                 end - begin, k, std::min(kSumBlock, m - r0));
+          }
+        });
+      } else {
+        dw = at::mm(dy.t(), x);
+      }
+    }
+    if (has_bias && ctx->needs_input_grad(2)) db = dy.sum(0);
+    return {dx, dw, db};
+  }
+};
+
+}  // namespace
+
+bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  return shapes_take(x, w, b) && !grad_needed(x, w, b);
+}
+
+bool linear_train_applies(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  return shapes_take(x, w, b) && grad_needed(x, w, b) && !autocast_active(x.device());
+}
+
+torch::Tensor linear_train(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  JP_CHECK(linear_train_applies(x, w, b), "linear_train: inputs it does not take (x ", x.sizes(),
+           ", w ", w.sizes(), ")");
+  const int64_t k = w.size(1);
+  auto sizes = x.sizes().vec();
+  sizes.back() = w.size(0);
+  if (x.numel() == 0) return at::linear(x, w, b);
+  // LibTorch 1.13's custom functions take no undefined tensor inputs: no bias is an empty one.
+  const auto bias = b.defined() ? b.contiguous() : torch::empty({0}, w.options());
+  const auto y = LinearTrainFunction::apply(x.reshape({-1, k}).contiguous(), w, bias)[0];
+  return x.dim() == 2 ? y : y.view(sizes);
 }
 
 torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
                             const kernels::PackedB* packed) {
+  if (linear_train_applies(x, w, b) && x.numel() >= kTrainMinRows * x.size(-1)) {
+    return linear_train(x, w, b);
+  }
   if (packed == nullptr || !packed_linear_applies(x, w, b) || x.numel() == 0) {
     return at::linear(x, w, b);
   }

@@ -81,9 +81,31 @@ int64_t inference_pack_count(torch::nn::Module& root);
 bool packed_linear_applies(const torch::Tensor& x, const torch::Tensor& w,
                            const torch::Tensor& b = {});
 
-// at::linear(x, w, b); through the packed kernel with `packed` (a pack of w, e.g.
-// WeightPacks::find(w)) when it is not null and packed_linear_applies(). Threads: the rows are
-// split with at::parallel_for.
+// True when linear_train() can compute x W^T + b with its gradients: autograd needed (grad mode,
+// an input that requires grad), CPU float32, no autocast, and the shapes of
+// packed_linear_applies().
+bool linear_train_applies(const torch::Tensor& x, const torch::Tensor& w,
+                          const torch::Tensor& b = {});
+
+// x W^T + b as one autograd function on the packed kernels (training: the weights change at every
+// step, so W is packed on every call, about 10 us for 128 x 128). Forward y = x W^T + b; backward
+// d_x = d_y W (W^T packed) and d_W = d_y^T x (kernels::gemm_tn_acc, each thread its own rows of
+// d_W: no per-thread partial sums), d_b = the column sums of d_y. Where K % 16 != 0 the two
+// products of the backward run at::mm. Rows of x and of d_W are split over torch's threads; the
+// results do not depend on the thread count. Only for linear_train_applies() inputs.
+torch::Tensor linear_train(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+
+// packed_linear() runs linear_train() for inputs of at least this many rows. Below, ATen: there
+// the packed kernels gain 1.1-1.2x per layer (bench_train's BM_LinearTrain), and the golden
+// 30-step learning curve, which amplifies any change of rounding (its deviation from the
+// reference doubles about every step), kept a wider margin (BENCHMARKS.md, "Training Linear
+// layers on the packed kernels").
+constexpr int64_t kTrainMinRows = 128;
+
+// at::linear(x, w, b): through the packed kernel with `packed` (a pack of w, e.g.
+// WeightPacks::find(w)) when it is not null and packed_linear_applies(); through linear_train()
+// when autograd is needed, linear_train_applies() and x has at least kTrainMinRows rows.
+// Threads: the rows are split over torch's threads.
 torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
                             const kernels::PackedB* packed);
 

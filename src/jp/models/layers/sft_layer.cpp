@@ -261,9 +261,10 @@ SftLayerOutput SftLayerImpl::forward_fused_train(const torch::Tensor& node,
   JP_CHECK(edge.size(0) >= recv_rows && edge.size(1) == n && edge.size(2) == de,
            "SftLayer: edge must be [>= ", recv_rows, ", ", n, ", ", de, "] receiver-major");
   auto node_rows = leading(node, 0, recv_rows);
-  auto recv = at::linear(node_rows, memory_weight(1), memory_linear_->bias);  // [R, D]
-  auto send = at::matmul(node, memory_weight(2).t());                         // [N, D]
-  auto qk = folded_query(node_rows);                                          // [R, H, D]
+  // The receiver and sender projections on the packed kernels as well (linear_train).
+  auto recv = packed_linear(node_rows, memory_weight(1), memory_linear_->bias, nullptr);  // [R, D]
+  auto send = packed_linear(node, memory_weight(2), {}, nullptr);                         // [N, D]
+  auto qk = folded_query(node_rows);  // [R, H, D]
   torch::Tensor mask;
   const double p = multihead_attn_->options().dropout();
   if (is_training() && p > 0.0) {
