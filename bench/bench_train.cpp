@@ -11,7 +11,8 @@
 //   width 128 the paper's SIMPL (the GPU check's training steps/s at batch 16).
 // BM_TrainStep and BM_TrainStepPath report peak_mb, the step's peak resident memory above what was
 //   resident before its first iteration (VmHWM after the run minus VmRSS before it, freed heap
-//   returned first).
+//   returned first), and faults, the minor page faults per step after the first.
+// BM_LinearTrain/...: one Linear layer's forward and backward, ATen against models::linear_train.
 // BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
 //   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
 //   marginal modes into 6 worlds; ratio = forward / recombination.

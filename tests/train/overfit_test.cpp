@@ -145,6 +145,9 @@ TEST_P(Overfit, LearnsAHandfulOfScenes) {
   }
 }
 
+// The CVAE at 2e-3: at 3e-3 it learnt on both builds until the training Linear layers moved to the
+// packed kernels (a change of rounding only), then snapped back twice and collapsed onto the
+// plateau (loss 18.80 at epoch 150, Debian's build); at 2e-3 it learns steadily (20.97 -> 0.99).
 // The Anchor Point Transformer at 2e-3 for 200 epochs: at 3e-3 (150 epochs) it sat on a plateau
 // (loss ~18.8) that Debian's LibTorch 1.13 left after about ten epochs and the PyPI wheel's 2.16
 // not at all, the two builds' rounding deciding (docs/builds.md). At 2e-3 both builds learn at
@@ -157,7 +160,7 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"joint_loss", {"loss.kind=scene", "run.epochs=120", "optim.lr=5e-3", "optim.decay_epoch=100", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"multi_mlp", {"loss.kind=scene", "model.decoder=multi_mlp", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0},
         Case{"anchor", {"loss.kind=scene", "model.decoder=anchor", "run.epochs=200", "optim.lr=2e-3", "optim.decay_epoch=180", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 2.5, 0},
-        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=3e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0, true}),
+        Case{"cvae", {"model.kind=cvae", "loss.kind=elbo", "loss.beta=0.05", "run.epochs=150", "optim.lr=2e-3", "optim.decay_epoch=130", "optim.lr_decayed=1e-3", "optim.grad_clip_norm=1.0"}, 3.0, 0, true}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -16,9 +16,8 @@ constexpr int64_t kMaxDim = 1024;
 // Rows per parallel chunk: enough that a chunk's GEMM dwarfs the fork.
 constexpr int64_t kRowGrain = 96;
 // Rows of x summed in registers per block of the weight gradient d_y^T x; the block sums are
-// added to d_W in row order. Blocked like a BLAS's K loop, which keeps the float32 rounding of a
-// sum over thousands of rows near ATen's (one running sum over all rows doubled the golden
-// gradient's deviation from the reference).
+// added to d_W in row order (blocked like a BLAS's K loop, so that a sum over the thousands of
+// rows of a large batch does not run in one float32 accumulator).
 constexpr int64_t kSumBlock = 256;
 
 bool cpu_float(const torch::Tensor& t) {
@@ -148,6 +147,9 @@ class LinearTrainFunction : public torch::autograd::Function<LinearTrainFunction
     const auto packed = kernels::pack_linear_weight(w.data_ptr<float>(), n, k, w.stride(0));
     auto y = torch::empty({m, n}, x.options());
     gemm_rows(x.data_ptr<float>(), m, packed, nullptr, y.data_ptr<float>());
+    // The bias after the product, as ATen's addmm adds it. Added first, in the GEMM's
+    // accumulators (with every Linear layer on this path), the golden gradients' deviation from
+    // the reference's was 1.2-2.2x larger (TrainingGolden.LossGradient..., scene 194e339a).
     if (has_bias) y.add_(b);
     ctx->save_for_backward({x, w});
     ctx->saved_data["has_bias"] = has_bias;
@@ -176,7 +178,8 @@ class LinearTrainFunction : public torch::autograd::Function<LinearTrainFunction
     }
     if (ctx->needs_input_grad(1)) {
       if (wide_k) {
-        // d_W [N, K] = d_y^T x, each chunk of d_W's rows summed over all M rows of x in order.
+        // d_W [N, K] = d_y^T x: each thread its own rows of d_W, each summed over the M rows of x
+        // in blocks of kSumBlock, in order.
         dw = torch::zeros({n, k}, x.options());
         const float* dyp = dy.data_ptr<float>();
         const float* xp = x.data_ptr<float>();

@@ -96,10 +96,10 @@ bool linear_train_applies(const torch::Tensor& x, const torch::Tensor& w,
 torch::Tensor linear_train(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
 
 // packed_linear() runs linear_train() for inputs of at least this many rows. Below, ATen: there
-// the packed kernels gain 1.1-1.2x per layer (bench_train's BM_LinearTrain), and the golden
-// 30-step learning curve, which amplifies any change of rounding (its deviation from the
-// reference doubles about every step), kept a wider margin (BENCHMARKS.md, "Training Linear
-// layers on the packed kernels").
+// the packed kernels gain 1.1-1.4x per layer (bench_train's BM_LinearTrain, 80 rows), and the
+// golden 30-step learning curve, which amplifies any change of rounding (its deviation from the
+// reference grew 2-10x per step over the first steps), kept a wider margin (BENCHMARKS.md,
+// "Training Linear layers on the packed kernels").
 constexpr int64_t kTrainMinRows = 128;
 
 // at::linear(x, w, b): through the packed kernel with `packed` (a pack of w, e.g.
