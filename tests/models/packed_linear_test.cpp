@@ -1,7 +1,9 @@
 // packed_linear, WeightPacks and PackedLinear: the packed GEMM path against at::linear, the
 // fallbacks (autograd, unsupported shapes, no pack), and the module-owned packs: a pack must stop
 // being used after in-place changes, for another weight, for another view of one storage, after
-// train(), and for inference tensors changed in place.
+// train(), and for inference tensors changed in place. linear_train (the training Linear on the
+// packed kernels): outputs and every gradient against at::linear's, where packed_linear takes it,
+// and its independence of the thread count.
 #include "jp/models/layers/packed_linear.h"
 
 #include <ATen/Parallel.h>
