@@ -400,8 +400,8 @@ void BM_LinearTrain(benchmark::State& state) {
     b.mutable_grad().reset();
   }
   const double flops = 6.0 * static_cast<double>(m * k * n);
-  state.counters["gflops"] = benchmark::Counter(flops * 1e-9 * static_cast<double>(state.iterations()),
-                                                benchmark::Counter::kIsRate);
+  state.counters["gflops"] = benchmark::Counter(
+      flops * 1e-9 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.SetLabel(ours ? "linear_train" : "aten");
 }
 BENCHMARK(BM_LinearTrain)

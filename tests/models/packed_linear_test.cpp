@@ -266,10 +266,10 @@ TEST(PackedLinearTest, TrainingPathGivesTheGradientsOfLinear) {
     bool bias, transposed_input;
   };
   // K % 16 == 0 runs every product on the packed kernels; other K take at::mm in the backward.
-  const std::vector<Case> cases = {
-      {{1, 128}, 128, true, false},   {{37, 64}, 16, true, false},   {{5, 7, 128}, 256, true, false},
-      {{300, 256}, 128, false, false}, {{9, 48}, 720, true, true},   {{50, 100}, 48, true, false},
-      {{3, 4, 5}, 32, false, false}};
+  const std::vector<Case> cases = {{{1, 128}, 128, true, false},    {{37, 64}, 16, true, false},
+                                   {{5, 7, 128}, 256, true, false}, {{300, 256}, 128, false, false},
+                                   {{9, 48}, 720, true, true},      {{50, 100}, 48, true, false},
+                                   {{3, 4, 5}, 32, false, false}};
   for (const auto& c : cases) {
     const int64_t k = c.x_sizes.back();
     auto x0 = torch::randn(c.x_sizes);
@@ -319,8 +319,8 @@ TEST(PackedLinearTest, TrainingPathOnlyWhereItApplies) {
   EXPECT_FALSE(linear_train_applies(x, narrow));
   auto y = packed_linear(x, narrow, {}, nullptr);
   EXPECT_NE(node_name(y).find("Mm"), std::string::npos) << node_name(y);
-  EXPECT_FALSE(linear_train_applies(x.to(torch::kDouble),
-                                    w.detach().to(torch::kDouble).requires_grad_()));
+  EXPECT_FALSE(
+      linear_train_applies(x.to(torch::kDouble), w.detach().to(torch::kDouble).requires_grad_()));
   auto wt = torch::randn({32, 64}).t().requires_grad_();
   EXPECT_FALSE(linear_train_applies(x, wt));
   // Only the input requires grad: d_x alone, and it equals ATen's.
