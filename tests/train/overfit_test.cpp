@@ -76,7 +76,8 @@ struct Case {
   // Start from the trained marginal SIMPL (partial warm start), as the study trains the CVAE.
   // From the seeded initialisation the CVAE sits on a plateau (loss ~18.8 on these scenes) that
   // Debian's LibTorch 1.13 left within 150 epochs and the PyPI wheel's 2.16 did not (their
-  // kernels round differently); warm, it learns on both (reg 20.5 -> 3.4 and 18.8 -> 1.0).
+  // kernels round differently); warm, it learns on both (at Adam 2e-3: reg 20.97 -> 0.99 and
+  // 23.09 -> 3.37).
   bool warm = false;
 };
 

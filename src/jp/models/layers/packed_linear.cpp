@@ -238,12 +238,8 @@ torch::Tensor packed_linear(const torch::Tensor& x, const torch::Tensor& w, cons
   auto sizes = x.sizes().vec();
   sizes.back() = n;
   auto y = torch::empty(sizes, x.options());
-  const float* xp = xc.data_ptr<float>();
-  const float* bp = bc.defined() ? bc.data_ptr<float>() : nullptr;
-  float* yp = y.data_ptr<float>();
-  parallel_chunks(0, m, kRowGrain, [&](int64_t begin, int64_t end) {
-    kernels::gemm(xp + begin * k, end - begin, *packed, yp + begin * n, bp);
-  });
+  gemm_rows(xc.data_ptr<float>(), m, *packed, bc.defined() ? bc.data_ptr<float>() : nullptr,
+            y.data_ptr<float>());
   return y;
 }
 

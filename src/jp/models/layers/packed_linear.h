@@ -88,7 +88,7 @@ bool linear_train_applies(const torch::Tensor& x, const torch::Tensor& w,
                           const torch::Tensor& b = {});
 
 // x W^T + b as one autograd function on the packed kernels (training: the weights change at every
-// step, so W is packed on every call, about 10 us for 128 x 128). Forward y = x W^T + b; backward
+// step, so W is packed on every call). Forward y = x W^T + b; backward
 // d_x = d_y W (W^T packed) and d_W = d_y^T x (kernels::gemm_tn_acc, each thread its own rows of
 // d_W: no per-thread partial sums), d_b = the column sums of d_y. Where K % 16 != 0 the two
 // products of the backward run at::mm. Rows of x and of d_W are split over torch's threads; the
