@@ -12,6 +12,12 @@
 //   dropout on, its training loss: SIMPL's for (1), the scene-level loss for (2)-(4), the ELBO on
 //   the posterior's one decoded copy for the CVAE; backward; Adam) with the SFT layers on path 1
 //   (factorized ATen maths) or 2 (fused, the trainer's default); random targets.
+// BM_CvaeDecoderLayer/<shared>/<N_a>/<N_l>: the CVAE decoder's first SFT layer for its K = 6
+//   copies of one scene (paper widths, seeded weights, random tokens and edge, copies differing
+//   in their actor rows only), CPU only, as CvaeModelImpl::run_stack runs it:
+//   share_across_copies, then per copy the restore of the actor edge rows and the fused layer.
+//   shared 0: only the memory GEMM E W_e^T is shared (from = N, the code before session 21);
+//   1: also the lane receivers' attention over the lane senders (from = N_a).
 // --device cuda[:N] (bench_device.h): models and inputs there, the device synchronised before
 // each clock reading.
 #include <benchmark/benchmark.h>
@@ -26,6 +32,8 @@
 #include "jp/eval/timing_fit.h"
 #include "jp/joint/recombination.h"
 #include "jp/losses/training_loss.h"
+#include "jp/models/layers/packed_linear.h"
+#include "jp/models/layers/sft_layer.h"
 #include "jp/models/model_factory.h"
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
@@ -173,6 +181,31 @@ void BM_PaperModelTrain(benchmark::State& state) {
   state.SetLabel(std::string(kModels[index]) + " " + jp::models::to_string(path));
 }
 
+void BM_CvaeDecoderLayer(benchmark::State& state) {
+  jp::models::set_num_threads(1);
+  const bool share_lanes = state.range(0) == 1;
+  const int64_t na = state.range(1), n = na + state.range(2), copies = 6;
+  torch::manual_seed(0);
+  jp::models::SftLayer layer(jp::models::SftLayerOptions(128, 128).d_ffn(256).n_head(8));
+  jp::models::prepare_inference(*layer);
+  c10::InferenceMode guard;
+  const auto edge = torch::randn({n, n, 128});
+  auto node = torch::randn({copies, n, 128});
+  node.narrow(1, na, n - na).copy_(node[0].narrow(0, na, n - na).expand({copies, -1, -1}));
+  jp::models::SftRows rows;
+  rows.edge_receivers = na;  // the first of two decoder layers (CvaeModelImpl::run_stack)
+  auto buffer = edge.clone();
+  for (auto _ : state) {
+    const auto shared = layer->share_across_copies(node[0], edge, rows, share_lanes ? na : n);
+    for (int64_t c = 0; c < copies; ++c) {
+      buffer.narrow(0, 0, na).copy_(edge.narrow(0, 0, na));
+      const auto out = layer->forward_fused_inplace(node[c], buffer, rows, 0, nullptr, &shared);
+      benchmark::DoNotOptimize(out.data_ptr());
+    }
+  }
+  state.SetLabel(share_lanes ? "edge GEMM + lane attention shared" : "edge GEMM shared");
+}
+
 void train_grid(benchmark::internal::Benchmark* b) {
   for (int64_t m = 0; m < 5; ++m) {
     for (const int64_t path : {1, 2}) b->Args({m, path, 16, 64});
@@ -182,7 +215,7 @@ void train_grid(benchmark::internal::Benchmark* b) {
 void grid(benchmark::internal::Benchmark* b) {
   for (int64_t m = 0; m < 5; ++m) {
     for (const auto& [na, nl] :
-         std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}}) {
+         std::vector<std::pair<int64_t, int64_t>>{{16, 64}, {32, 128}, {64, 256}, {12, 189}}) {
       b->Args({m, na, nl});
     }
   }
@@ -192,6 +225,14 @@ void grid(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_PaperModel)->Apply(grid)->Unit(benchmark::kMillisecond)->MinTime(0.5);
 BENCHMARK(BM_PaperModelTrain)->Apply(train_grid)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CvaeDecoderLayer)
+    ->ArgsProduct({{0, 1}, {12}, {189}})
+    ->ArgsProduct({{0, 1}, {16, 32, 64}, {64}})
+    ->Args({0, 32, 128})
+    ->Args({1, 32, 128})
+    ->Args({0, 64, 256})
+    ->Args({1, 64, 256})
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PaperModelFit)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 int main(int argc, char** argv) { return jp::bench::run_benchmarks(argc, argv); }

@@ -205,16 +205,76 @@ TEST(SftLayer, SharedEdgeProjectionGivesTheSameOutputs) {
     SftRows rows;
     rows.edge_receivers = 5;
     auto plain_edge = edge.clone(), shared_edge = edge.clone();
-    const auto projection = layer->project_edge(edge);
-    ASSERT_EQ(projection.sizes(), torch::IntArrayRef({n, n, 32}));
+    const auto projection = layer->share_across_copies(node, edge, rows, n);  // no shared rows
+    ASSERT_EQ(projection.edge_projection.sizes(), torch::IntArrayRef({n, n, 32}));
+    EXPECT_FALSE(projection.agg.defined());
     const auto plain = layer->forward_fused_inplace(node, plain_edge, rows, 4);
     const auto shared =
         layer->forward_fused_inplace(node, shared_edge, rows, 4, nullptr, &projection);
     EXPECT_LT(jp::testing::max_abs_diff(plain, shared), 1e-6);
     EXPECT_LT(jp::testing::max_abs_diff(plain_edge, shared_edge), 1e-6);
     EXPECT_GT(jp::testing::max_abs_diff(plain_edge, edge), 1e-3);  // rows were updated
-    const auto wrong = torch::zeros({n, n, 16});
+    CopyShared wrong;
+    wrong.edge_projection = torch::zeros({n, n, 16});
     EXPECT_THROW(layer->forward_fused_inplace(node, shared_edge, rows, 4, nullptr, &wrong),
+                 std::exception);
+  }
+}
+
+// Copies that differ only in their first `from` node rows (the CVAE decoder's actors) share the
+// attention of the receivers >= from over the senders >= from: each copy's layer output with it
+// equals the layer computing everything itself, for every ISA, tile sizes that do and do not
+// divide `from`, and the edge update of the rows below `from`. A copy whose shared rows differ
+// is refused; where sharing does not apply (edges of shared receivers updated, only receivers
+// below `from`) nothing but the memory GEMM is shared.
+TEST(SftLayer, CopiesShareTheAttentionOverTheirCommonRows) {
+  for (auto isa :
+       {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2, kernels::KernelIsa::kAvx512}) {
+    if (!kernels::isa_supported(isa)) continue;
+    SCOPED_TRACE(kernels::isa_name(isa));
+    torch::manual_seed(7);
+    SftLayer layer(SftLayerOptions(32, 16).d_ffn(64).n_head(8).dropout(0.0).update_edge(true));
+    prepare_inference(*layer, isa);
+    torch::NoGradGuard no_grad;
+    const int64_t n = 23, from = 5;
+    const auto edge = torch::randn({n, n, 16});
+    auto node = torch::randn({3, n, 32});
+    node.narrow(1, from, n - from).copy_(node[0].narrow(0, from, n - from).expand({3, -1, -1}));
+    SftRows rows;
+    rows.edge_receivers = from;
+    const auto shared = layer->share_across_copies(node[0], edge, rows, from);
+    ASSERT_TRUE(shared.agg.defined());
+    EXPECT_EQ(shared.agg.sizes(), torch::IntArrayRef({n - from, 8, 32}));
+    for (int64_t c = 0; c < 3; ++c) {
+      for (int64_t tile : {2, 4, 7, 64}) {
+        SCOPED_TRACE(::testing::Message() << "copy " << c << ", tile " << tile);
+        auto plain_edge = edge.clone(), shared_edge = edge.clone();
+        const auto plain = layer->forward_fused_inplace(node[c], plain_edge, rows, tile);
+        const auto with =
+            layer->forward_fused_inplace(node[c], shared_edge, rows, tile, nullptr, &shared);
+        EXPECT_LT(jp::testing::max_abs_diff(plain, with), 1e-5);
+        EXPECT_EQ(jp::testing::max_abs_diff(plain_edge, shared_edge), 0.0);
+      }
+    }
+    // The copies do differ in the shared receivers' outputs (their actor senders differ).
+    auto e0 = edge.clone(), e1 = edge.clone();
+    EXPECT_GT(jp::testing::max_abs_diff(
+                  layer->forward_fused_inplace(node[0], e0, rows, 4, nullptr, &shared)[n - 1],
+                  layer->forward_fused_inplace(node[1], e1, rows, 4, nullptr, &shared)[n - 1]),
+              1e-4);
+    // A lane row that is not the shared one is refused.
+    auto other = node[1].clone();
+    other[n - 1] += 1.0;
+    auto e2 = edge.clone();
+    EXPECT_THROW(layer->forward_fused_inplace(other, e2, rows, 4, nullptr, &shared),
+                 std::exception);
+    // Not shared: the edges of receivers >= from updated here, or no receiver >= from.
+    SftRows all_edges;
+    EXPECT_FALSE(layer->share_across_copies(node[0], edge, all_edges, from).agg.defined());
+    SftRows actors_only;
+    actors_only.receivers = from;
+    EXPECT_FALSE(layer->share_across_copies(node[0], edge, actors_only, from).agg.defined());
+    EXPECT_THROW(layer->forward_fused_inplace(node[0], e2, all_edges, 4, nullptr, &shared),
                  std::exception);
   }
 }
@@ -331,9 +391,12 @@ TEST(Cvae, MeanFirstMakesWorldOneDeterministicAndKIsFree) {
 
 // A small CVAE prepared for the CPU kernels, with two SFT layers per stack (the first updates the
 // edges in place).
-auto prepared_small_cvae() {
+// heads = 8: the fused attention kernels, with the decoder copies' shared lane attention
+// (SftLayerImpl::share_across_copies); other head counts take ATen's attention.
+auto prepared_small_cvae(int64_t heads) {
   ModelConfig spec = small_config();
   spec.kind = ModelKind::kCvae;
+  spec.n_scene_head = heads;
   spec.latent_dim = 8;
   spec.cvae_sft_layers = 2;
   torch::manual_seed(3);
@@ -356,31 +419,37 @@ ModelOutput small_cvae_forward(MotionModelImpl& model, FusionPath path) {
 // CPU inference through the fused kernels (each copy in turn) equals the factorised ATen maths
 // with a copy dimension, for the prior and the decoder, with several scenes and samples.
 TEST(Cvae, FusedInferenceEqualsTheBatchedFactorisedMaths) {
-  auto model = prepared_small_cvae();
-  const auto factorised = small_cvae_forward(*model, FusionPath::kFactorized);
-  const auto fused = small_cvae_forward(*model, FusionPath::kFused);
-  EXPECT_EQ(fused.trajectories.sizes(), factorised.trajectories.sizes());
-  EXPECT_LT(jp::testing::max_abs_diff(fused.trajectories, factorised.trajectories), 1e-4);
-  EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
-  // Different samples really are decoded differently on both paths.
-  EXPECT_GT(
-      jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)),
-      1e-4);
+  for (int64_t heads : {4, 8}) {
+    SCOPED_TRACE(::testing::Message() << heads << " heads");
+    auto model = prepared_small_cvae(heads);
+    const auto factorised = small_cvae_forward(*model, FusionPath::kFactorized);
+    const auto fused = small_cvae_forward(*model, FusionPath::kFused);
+    EXPECT_EQ(fused.trajectories.sizes(), factorised.trajectories.sizes());
+    EXPECT_LT(jp::testing::max_abs_diff(fused.trajectories, factorised.trajectories), 1e-4);
+    EXPECT_LT(jp::testing::max_abs_diff(fused.control_points, factorised.control_points), 1e-4);
+    // Different samples really are decoded differently on both paths.
+    EXPECT_GT(
+        jp::testing::max_abs_diff(fused.trajectories.select(1, 1), fused.trajectories.select(1, 2)),
+        1e-4);
+  }
 }
 
 // At two threads the decoder's copies are shared out whole, one thread per copy
 // (parallel_dynamic): every copy gives the numbers of the one-thread run, and the copies come back
 // in their order.
 TEST(Cvae, FusedInferenceIsTheSameAtOneAndTwoThreads) {
-  auto model = prepared_small_cvae();
-  const auto one = small_cvae_forward(*model, FusionPath::kFused);
-  jp::models::set_num_threads(2);
-  for (int rep = 0; rep < 3; ++rep) {
-    const auto two = small_cvae_forward(*model, FusionPath::kFused);
-    EXPECT_TRUE(torch::equal(one.trajectories, two.trajectories)) << rep;
-    EXPECT_TRUE(torch::equal(one.scene_probs, two.scene_probs)) << rep;
+  for (int64_t heads : {4, 8}) {
+    SCOPED_TRACE(::testing::Message() << heads << " heads");
+    auto model = prepared_small_cvae(heads);
+    const auto one = small_cvae_forward(*model, FusionPath::kFused);
+    jp::models::set_num_threads(2);
+    for (int rep = 0; rep < 3; ++rep) {
+      const auto two = small_cvae_forward(*model, FusionPath::kFused);
+      EXPECT_TRUE(torch::equal(one.trajectories, two.trajectories)) << rep;
+      EXPECT_TRUE(torch::equal(one.scene_probs, two.scene_probs)) << rep;
+    }
+    jp::models::set_num_threads(1);
   }
-  jp::models::set_num_threads(1);
 }
 
 // Training on the CPU: the posterior's copy (and the prior) through the fused training path gives

@@ -205,6 +205,14 @@ TEST_F(SimplGoldenTest, IntermediatesMatchReference) {
     auto edge = fusion->embed_rpe(scene.batch.rpe[0]);  // receiver-major
     // rows01 = the reference's E[i, j] for senders i in {0, 1}.
     check("mid_fusion_rpe_embed_rows01", edge.transpose(0, 1).narrow(0, 0, 2), 1e-5);
+    // Without grad mode the fused path embeds with the inference row kernel (the CVAE's shared
+    // E); the same numbers as ATen's modules.
+    const auto fused_edge =
+        embed_rpe_receiver_major(fusion->proj_rpe_scene, scene.batch.rpe[0], FusionPath::kFused);
+    const auto aten_edge = embed_rpe_receiver_major(fusion->proj_rpe_scene, scene.batch.rpe[0],
+                                                    FusionPath::kFactorized);
+    check("mid_fusion_rpe_embed_rows01", fused_edge.transpose(0, 1).narrow(0, 0, 2), 1e-5);
+    EXPECT_LT(max_abs_diff(fused_edge, aten_edge), 1e-5);
     auto x = torch::cat({pa, pl}, 0);
     auto x_fact = x;
     auto edge_fact = edge;

@@ -134,11 +134,15 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
     const int64_t nl = batch.num_lanes[b];
     auto lanes = enc.lanes.narrow(0, lane_offset, nl).unsqueeze(0).expand({copies, nl, -1});
     auto x = torch::cat({actor_tokens.narrow(1, actor_offset, na), lanes}, 1);  // [C, N, D]
-    // Only the actor rows leave the stack: the last layer computes actor receivers, the one
-    // before it updates the edges of actor receivers only (exact).
+    // Only the actor rows leave the stack: the last layer computes actor receivers and no edges
+    // (nothing reads the edge after the stack), the one before it updates the edges of actor
+    // receivers only (exact).
     auto rows_for = [&](int64_t idx) {
       SftRows rows;
-      if (idx == layers - 1) rows.receivers = na;
+      if (idx == layers - 1) {
+        rows.receivers = na;
+        rows.edge_receivers = 0;
+      }
       if (idx == layers - 2) rows.edge_receivers = na;
       return rows;
     };
@@ -147,11 +151,15 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
       // CPU inference: the copies go through the fused kernels one after another, each with the
       // shared edge copied into one reused buffer that its layers update in place, so the
       // working set stays [N, N, D_e] instead of [C, N, N, D_e] intermediates.
-      // The first layer of every copy sees the same edge, so its memory GEMM E W_e^T (the
-      // largest term, N^2 D_e D) is computed once for all copies (exact: the same rows).
+      // The first layer of every copy sees the same edge and the same lane tokens, so its
+      // memory GEMM E W_e^T (N^2 D_e D) and the lane receivers' attention over the lane senders
+      // are computed once for all copies (SftLayerImpl::share_across_copies; the same maths,
+      // summed in another order).
       torch::NoGradGuard no_grad;
-      const torch::Tensor projection =
-          copies > 1 ? stack->layer(0)->project_edge(shared_edge) : torch::Tensor();
+      CopyShared shared;
+      if (copies > 1) {
+        shared = stack->layer(0)->share_across_copies(x.select(0, 0), shared_edge, rows_for(0), na);
+      }
       // Edge rows the layers overwrite in place: only those are restored between copies.
       int64_t dirty = 0;
       for (int64_t idx = 0; idx < layers; ++idx) {
@@ -179,7 +187,7 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
           for (int64_t idx = 0; idx < layers; ++idx) {
             xc = stack->layer(idx)->forward_fused_inplace(
                 xc, buffer, rows_for(idx), options_.simpl().fusion_tile_rows(), nullptr,
-                idx == 0 && projection.defined() ? &projection : nullptr);
+                idx == 0 && copies > 1 ? &shared : nullptr);
           }
           copies_out[static_cast<size_t>(c)] = xc;  // [N_a, D]
         }

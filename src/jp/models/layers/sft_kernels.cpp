@@ -196,7 +196,7 @@ static_assert(kAttentionHeads == kLanes, "the head scores of one memory row are 
 // so nothing is rescaled and the accumulators are stored once, not once per sender.
 template <int V>
 JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, int64_t rows,
-                                   int64_t senders, int64_t dim, float* weights) {
+                                   int64_t senders, int64_t dim, float* weights, float* lse) {
   const int nv = V > 0 ? V : static_cast<int>(dim / kLanes);
   for (int64_t r = 0; r < rows; ++r) {
     const float* pr = p + r * senders * dim;
@@ -216,6 +216,11 @@ JP_INLINE void attention_rows_impl(const float* p, const float* qk, float* agg, 
       l += w;
     }
     const Vec inv = 1.f / l;
+    if (lse != nullptr) {
+      for (int h = 0; h < kAttentionHeads; ++h) {
+        lse[r * kAttentionHeads + h] = m[h] + std::log(l[h]);
+      }
+    }
     for (int k = 0; k < nv; ++k) {
       Vec a[kAttentionHeads] = {};
       const float* x = pr + k * kLanes;
@@ -554,7 +559,7 @@ void check_packed(const PackedB& b, const char* what) {
 
 JP_KERNEL_CLONES
 void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, int64_t senders,
-                    int64_t dim) {
+                    int64_t dim, float* lse) {
   check_dim(dim);
   JP_CHECK(senders >= 1, "attention_rows: no senders");
   // The softmax weights of one receiver: senders x 8 floats, reused across calls of a thread.
@@ -563,9 +568,28 @@ void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, i
     weights.resize(static_cast<size_t>(senders * kAttentionHeads));
   }
   if (dim == 128) {
-    attention_rows_impl<16>(p, qk, agg, rows, senders, dim, weights.data());
+    attention_rows_impl<16>(p, qk, agg, rows, senders, dim, weights.data(), lse);
   } else {
-    attention_rows_impl<0>(p, qk, agg, rows, senders, dim, weights.data());
+    attention_rows_impl<0>(p, qk, agg, rows, senders, dim, weights.data(), lse);
+  }
+}
+
+JP_KERNEL_CLONES
+void merge_attention_rows(float* agg, float* lse, const float* agg_b, const float* lse_b,
+                          int64_t rows, int64_t dim) {
+  check_dim(dim);
+  const int nv = static_cast<int>(dim / kLanes);
+  for (int64_t rh = 0; rh < rows * kAttentionHeads; ++rh) {
+    const float top = std::max(lse[rh], lse_b[rh]);
+    const float wa = std::exp(lse[rh] - top), wb = std::exp(lse_b[rh] - top);
+    const float inv = 1.f / (wa + wb);
+    const Vec va = splat(wa * inv), vb = splat(wb * inv);
+    float* out = agg + rh * dim;
+    const float* other = agg_b + rh * dim;
+    for (int k = 0; k < nv; ++k) {
+      store(out + k * kLanes, load(out + k * kLanes) * va + load(other + k * kLanes) * vb);
+    }
+    lse[rh] = top + std::log(wa + wb);
   }
 }
 

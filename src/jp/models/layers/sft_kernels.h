@@ -80,9 +80,18 @@ void memory_edge_rows(const MemoryEdgeTile& tile);
 // and the weighted sums with the head accumulators in registers (one column block at a time).
 // p: [rows, senders, D] (the memory after memory_rows), qk: [rows, kHeads, D] (W_k^T q / sqrt(hd)
 // per head; the key bias adds a constant per head and cancels), agg: [rows, kHeads, D].
+// With `lse` not null, also lse[r, h] = log sum_i exp(qk[r, h, :] . p[r, i, :]), [rows, kHeads]:
+// what merge_attention_rows needs to combine the attention over two disjoint sets of senders.
 constexpr int64_t kAttentionHeads = 8;
 void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, int64_t senders,
-                    int64_t dim);
+                    int64_t dim, float* lse = nullptr);
+
+// The attention over senders A and B from the attention over A (agg, lse) and over B (agg_b,
+// lse_b), all as attention_rows writes them: in place on agg (and lse),
+//   agg = (e^lse agg + e^lse_b agg_b) / (e^lse + e^lse_b),  lse = log(e^lse + e^lse_b).
+// agg, agg_b: [rows, kHeads, dim]; lse, lse_b: [rows, kHeads].
+void merge_attention_rows(float* agg, float* lse, const float* agg_b, const float* lse_b,
+                          int64_t rows, int64_t dim);
 
 // RPE embedding (proj_rpe_scene, §2.4): e[r, :] = relu(LN(W rpe[r, :] + bias)),
 // rpe: [rows, C], weight_t: W^T [C, D] (contiguous), e: [rows, D].

@@ -305,7 +305,7 @@ void SftLayerImpl::pack_weights(kernels::KernelIsa isa) {
 torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge,
                                                   SftRows rows, int64_t tile_rows,
                                                   const EdgeEmbedding* embed,
-                                                  const torch::Tensor* edge_projection) {
+                                                  const CopyShared* shared) {
   JP_CHECK(fused_applicable(node, edge),
            "SftLayer::forward_fused_inplace: needs prepared weights (prepare_inference), eval "
            "mode, no grad, CPU float32");
@@ -328,8 +328,9 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
                  embed->weight.size(0) == de,
              "SftLayer: bad edge embedding inputs");
   }
+  const torch::Tensor* edge_projection = shared != nullptr ? &shared->edge_projection : nullptr;
   if (edge_projection != nullptr) {
-    JP_CHECK(embed == nullptr && edge_projection->is_contiguous() &&
+    JP_CHECK(embed == nullptr && edge_projection->defined() && edge_projection->is_contiguous() &&
                  edge_projection->scalar_type() == torch::kFloat && edge_projection->dim() == 3 &&
                  edge_projection->size(0) == n && edge_projection->size(1) == n &&
                  edge_projection->size(2) == dm,
@@ -356,6 +357,19 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   const bool bmm_attention = heads != kernels::kAttentionHeads;
   auto agg = torch::empty({recv_rows, heads, dm}, opts);
 
+  // Receivers below `own` attend over all senders; those from `own` on (with a shared attention)
+  // over the senders below shared->from only, merged with the shared part.
+  int64_t own = recv_rows;
+  if (shared != nullptr && shared->agg.defined()) {
+    const int64_t from = shared->from;
+    JP_CHECK(from >= 1 && from < n && edge_rows <= from && !bmm_attention &&
+                 shared->agg.size(0) == n - from && shared->lse.size(0) == n - from,
+             "SftLayer: the shared attention does not fit these inputs (share_across_copies)");
+    JP_CHECK(torch::equal(node_c.narrow(0, from, n - from), shared->rows), "SftLayer: node rows ",
+             from, " .. ", n - 1, " differ from those the shared attention was computed from");
+    own = std::min(from, recv_rows);
+  }
+
   kernels::MemoryEdgeTile kt;
   kt.send = fptr(send);
   kt.mem_gamma = fptr(memory_norm_->weight);
@@ -375,15 +389,40 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   // Tiles are independent (each writes its own edge rows and attention rows), so the threads
   // take whole tiles, one at a time from a shared queue (parallel_dynamic), each thread with its
   // own tile buffers. The outputs do not depend on which thread computes a tile.
-  const int64_t n_tiles = (recv_rows + tile - 1) / tile;
-  parallel_dynamic(n_tiles, [&](WorkQueue& tiles) {
+  const int64_t n_tiles = (own + tile - 1) / tile;
+  const int64_t n_shared_tiles = (recv_rows - own + tile - 1) / tile;
+  parallel_dynamic(n_tiles + n_shared_tiles, [&](WorkQueue& tiles) {
     auto mem_buf = torch::empty({tile * n, dm}, opts);
     auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
+    float lse[kernels::kAttentionHeads];
     kernels::MemoryEdgeTile t = kt;
     for (int64_t ti; tiles.take(ti);) {
+      if (ti >= n_tiles) {
+        // Receivers with a shared part, one at a time: the memory and attention over this copy's
+        // senders below `from`, then the merge with the shared senders' attention.
+        const int64_t from = shared->from;
+        const int64_t j0 = own + (ti - n_tiles) * tile;
+        const int64_t rt = std::min(tile, recv_rows - j0);
+        kernels::MemoryEdgeTile u = kt;
+        u.rows = 1;
+        u.senders = from;
+        u.edge_pairs = 0;
+        u.mem = mem_buf.data_ptr<float>();
+        for (int64_t j = j0; j < j0 + rt; ++j) {
+          u.edge = edge.data_ptr<float>() + j * n * de;
+          u.recv = fptr(recv) + j * dm;
+          u.edge_projection = fptr(*edge_projection) + j * n * dm;
+          kernels::memory_edge_rows(u);
+          float* agg_row = agg.data_ptr<float>() + j * heads * dm;
+          kernels::attention_rows(u.mem, fptr(qk) + j * heads * dm, agg_row, 1, from, dm, lse);
+          kernels::merge_attention_rows(agg_row, lse, fptr(shared->agg) + (j - from) * heads * dm,
+                                        fptr(shared->lse) + (j - from) * heads, 1, dm);
+        }
+        continue;
+      }
       const int64_t j0 = ti * tile;
-      const int64_t rt = std::min(tile, recv_rows - j0);
+      const int64_t rt = std::min(tile, own - j0);
       float* e_tile = edge.data_ptr<float>() + j0 * n * de;
       if (embed != nullptr) {
         kernels::rpe_embed_rows(fptr(embed->rpe) + j0 * n * channels, fptr(embed_wt),
@@ -416,6 +455,72 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
     }
   });
   return finish(node_c.narrow(0, 0, recv_rows), attention_output(agg, torch::Tensor()));
+}
+
+CopyShared SftLayerImpl::share_across_copies(const torch::Tensor& node, const torch::Tensor& edge,
+                                             SftRows rows, int64_t from) {
+  JP_CHECK(fused_applicable(node, edge) && node.dim() == 2 && edge.dim() == 3 &&
+               edge.size(0) == node.size(0) && edge.size(1) == node.size(0) &&
+               edge.size(2) == options_.d_edge(),
+           "SftLayer::share_across_copies: needs prepared weights, node [N, D] and edge [N, N, "
+           "D_e] on the CPU in float");
+  const int64_t n = node.size(0);
+  JP_CHECK(from >= 0 && from <= n, "SftLayer::share_across_copies: bad row ", from, " of ", n);
+  torch::NoGradGuard no_grad;
+  CopyShared s;
+  s.edge_projection = project_edge(edge);
+  s.from = from;
+  const int64_t dm = options_.d_model();
+  const int64_t heads = options_.n_head();
+  const int64_t recv_rows = rows.receivers < 0 ? n : rows.receivers;
+  const int64_t edge_rows =
+      options_.update_edge() ? (rows.edge_receivers < 0 ? recv_rows : rows.edge_receivers) : 0;
+  // Nothing else to share: no receiver at or above `from`, edges of shared receivers updated in
+  // the layer, or no sender below `from` (the copies would be the same).
+  if (from < 1 || from >= recv_rows || edge_rows > from || heads != kernels::kAttentionHeads) {
+    return s;
+  }
+  const int64_t m = n - from;
+  s.rows = node.narrow(0, from, m).contiguous().clone();
+  const auto w_s = memory_weight(1), w_t = memory_weight(2);
+  const auto recv =
+      packed_linear(s.rows, w_s, memory_linear_->bias, packs_.find(w_s)).contiguous();  // [M, D]
+  const auto send = packed_linear(s.rows, w_t, {}, packs_.find(w_t)).contiguous();      // [M, D]
+  const auto qk = folded_query(s.rows).contiguous();                                    // [M, H, D]
+  s.agg = torch::empty({m, heads, dm}, node.options());
+  s.lse = torch::empty({m, heads}, node.options());
+  const auto edge_c = edge.contiguous();
+  const int64_t de = options_.d_edge();
+  kernels::MemoryEdgeTile kt;
+  kt.send = fptr(send);
+  kt.mem_gamma = fptr(memory_norm_->weight);
+  kt.mem_beta = fptr(memory_norm_->bias);
+  kt.w_mem = packs_.find(memory_weight(0));
+  kt.rows = 1;
+  kt.senders = m;
+  kt.edge_pairs = 0;
+  kt.eps = static_cast<float>(kNormEps);
+  // One receiver row at a time (its shared senders are contiguous in the projection), rows
+  // shared out in blocks.
+  constexpr int64_t kBlock = 8;
+  parallel_dynamic((m + kBlock - 1) / kBlock, [&](WorkQueue& blocks) {
+    auto mem = torch::empty({m, dm}, node.options());
+    kernels::MemoryEdgeTile t = kt;
+    t.mem = mem.data_ptr<float>();
+    for (int64_t b; blocks.take(b);) {
+      for (int64_t r = b * kBlock; r < std::min(m, (b + 1) * kBlock); ++r) {
+        const int64_t pair0 = (from + r) * n + from;     // (receiver from + r, sender from)
+        t.edge = edge_c.data_ptr<float>() + pair0 * de;  // not written: edge_pairs = 0
+        t.recv = fptr(recv) + r * dm;
+        t.edge_projection = fptr(s.edge_projection) + pair0 * dm;
+        kernels::memory_edge_rows(t);
+        kernels::attention_rows(t.mem, fptr(qk) + r * heads * dm,
+                                s.agg.data_ptr<float>() + r * heads * dm, 1, m, dm,
+                                s.lse.data_ptr<float>() + r * heads);
+      }
+    }
+  });
+  return s;
 }
 
 torch::Tensor SftLayerImpl::project_edge(const torch::Tensor& edge) {

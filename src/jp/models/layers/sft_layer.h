@@ -53,6 +53,25 @@ struct EdgeEmbedding {
   torch::Tensor beta;    // [D_e] LayerNorm bias
 };
 
+// What several copies of one scene (the CVAE decoder's K latent samples) share in one layer,
+// computed once by SftLayerImpl::share_across_copies and read by forward_fused_inplace:
+// - the memory GEMM E W_e^T of every pair (the copies see the same edge);
+// - when the copies differ only in their first `from` node rows (the actors, whose tokens carry
+//   each copy's latent; the lanes are the same in every copy), the attention of the receivers
+//   j >= from over the senders i >= from: the memory of those pairs depends on x_j, x_i and
+//   e_ij only, so it is the same in every copy. Each copy computes its receivers j >= from over
+//   its own senders i < from and merges the two softmax parts (merge_attention_rows). In a scene
+//   of 12 actors and 189 lane tokens this is 88 % of the layer's pairs, computed once instead of
+//   K times. Only where those receivers' edges are not updated in the layer (the CVAE's first
+//   decoder layer updates the actors' edges only), and with the fused attention's 8 heads.
+struct CopyShared {
+  torch::Tensor edge_projection;  // E W_e^T, [N, N, D]
+  int64_t from = 0;               // the shared receivers and senders: rows from .. N - 1
+  torch::Tensor rows;             // the node rows from .. N - 1 the attention below was made from
+  torch::Tensor agg;              // [N - from, H, D]; undefined: no attention is shared
+  torch::Tensor lse;              // [N - from, H] (kernels::attention_rows)
+};
+
 class SftLayerImpl : public torch::nn::Module, public InferencePacked {
  public:
   explicit SftLayerImpl(const SftLayerOptions& options);
@@ -85,12 +104,18 @@ class SftLayerImpl : public torch::nn::Module, public InferencePacked {
   // edge LN, overwriting `edge` rows j < rows.edge_receivers with the updated edge. With `embed`,
   // the rows of `edge` are first computed from the RPE (edge is then only an output buffer).
   // Returns the node outputs [R, D].
-  // With `edge_projection` (project_edge() of the current edge, not with `embed`) the memory GEMM
-  // E W_e^T is read instead of computed: several calls on the same edge (the CVAE decoder's K
-  // copies, whose first layer sees the same edge) compute it once.
+  // With `shared` (share_across_copies() of the current edge and `rows`, not with `embed`) the
+  // memory GEMM E W_e^T is read instead of computed, and the attention of the receivers >= from
+  // over the senders >= from is taken from it: several calls on the same edge (the CVAE
+  // decoder's K copies, whose first layer sees the same edge) compute those once. The node rows
+  // >= from must be those `shared` was made from (checked).
   torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge, SftRows rows,
                                       int64_t tile_rows, const EdgeEmbedding* embed = nullptr,
-                                      const torch::Tensor* edge_projection = nullptr);
+                                      const CopyShared* shared = nullptr);
+  // What copies of a scene with this edge [N, N, D_e] share in this layer (CopyShared) when their
+  // node rows >= from are `node`'s (from = N: only the memory GEMM). fused_applicable inputs only.
+  CopyShared share_across_copies(const torch::Tensor& node, const torch::Tensor& edge, SftRows rows,
+                                 int64_t from);
   // E W_e^T for edge [N, N, D_e] receiver-major: [N, N, D] (fused_applicable inputs only).
   torch::Tensor project_edge(const torch::Tensor& edge);
   // True when forward_fused_inplace may be used for these inputs in the current mode, with the

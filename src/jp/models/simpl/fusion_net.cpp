@@ -7,6 +7,8 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/mlp.h"
+#include "jp/models/layers/sft_kernels.h"
+#include "jp/models/parallel.h"
 
 namespace jp::models {
 
@@ -41,12 +43,34 @@ FusionNetImpl::FusionNetImpl(const SimplOptions& options)
 
 torch::Tensor embed_rpe_receiver_major(torch::nn::Sequential& proj, const torch::Tensor& rpe,
                                        FusionPath path) {
-  if (path == FusionPath::kFused && torch::GradMode::is_enabled()) {
-    const auto* lin = proj[0]->as<torch::nn::Linear>();
-    const auto* ln = proj[1]->as<torch::nn::LayerNorm>();
-    if (lin != nullptr && ln != nullptr) {
+  const auto* lin = proj->size() == 3 ? proj[0]->as<torch::nn::Linear>() : nullptr;
+  const auto* ln = proj->size() == 3 ? proj[1]->as<torch::nn::LayerNorm>() : nullptr;
+  if (path == FusionPath::kFused && lin != nullptr && ln != nullptr) {
+    if (torch::GradMode::is_enabled()) {
       RpeEmbeddingWeights w{lin->weight, lin->bias, ln->weight, ln->bias, ln->options.eps()};
       if (rpe_embedding_train_applies(rpe, w)) return rpe_embedding_train(rpe, w);
+    } else if (rpe.dim() == 3 && rpe.device().is_cpu() && rpe.scalar_type() == torch::kFloat &&
+               lin->weight.scalar_type() == torch::kFloat && lin->weight.device().is_cpu() &&
+               lin->weight.size(1) == rpe.size(0) && lin->weight.size(0) % 16 == 0 &&
+               lin->weight.size(0) <= 1024 && lin->bias.defined() && ln->weight.defined() &&
+               ln->bias.defined()) {
+      // Inference (the CVAE, whose stacks share E, computes it before them): rows shared out
+      // over torch's threads, each row independent of the split.
+      const auto in = rpe.permute({2, 1, 0}).contiguous();  // [N(j), N(i), C]
+      const int64_t rows = in.size(0) * in.size(1), channels = in.size(2);
+      const int64_t dim = lin->weight.size(0);
+      auto out = torch::empty({in.size(0), in.size(1), dim}, rpe.options());
+      const auto weight_t = lin->weight.t().contiguous();  // [C, D]
+      const auto bias = lin->bias.contiguous(), gamma = ln->weight.contiguous(),
+                 beta = ln->bias.contiguous();
+      const auto eps = static_cast<float>(ln->options.eps());
+      parallel_for(0, rows, 1024, [&](int64_t begin, int64_t end) {
+        kernels::rpe_embed_rows(in.data_ptr<float>() + begin * channels, weight_t.data_ptr<float>(),
+                                bias.data_ptr<float>(), gamma.data_ptr<float>(),
+                                beta.data_ptr<float>(), out.data_ptr<float>() + begin * dim,
+                                end - begin, channels, dim, eps);
+      });
+      return out;
     }
   }
   // The reference embeds rpe.permute(1, 2, 0) (E[i, j] from rpe[:, i, j]); receiver-major is the
@@ -69,11 +93,15 @@ torch::Tensor FusionNetImpl::fuse_scene_tokens(const torch::Tensor& tokens,
   const int64_t layers = fuse_scene->num_layers();
   const bool trim = !need_lanes && path_ != FusionPath::kReference && num_actors < n;
   // Rows needed per layer when only the actors leave the last layer: the last layer computes
-  // actor receivers only, so the layer before it needs updated edges for actor rows only.
+  // actor receivers only and no edges (nothing reads the edge after the stack), so the layer
+  // before it needs updated edges for actor rows only.
   auto rows_for = [&](int64_t idx) {
     SftRows rows;
     if (!trim) return rows;
-    if (idx == layers - 1) rows.receivers = num_actors;
+    if (idx == layers - 1) {
+      rows.receivers = num_actors;
+      rows.edge_receivers = 0;
+    }
     if (idx == layers - 2) rows.edge_receivers = num_actors;
     return rows;
   };

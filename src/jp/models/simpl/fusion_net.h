@@ -38,7 +38,9 @@ struct FusionOutput {
 
 // The receiver-major edge embedding E[j, i] = proj(rpe[:, i, j]) of one scene, [N, N, d_rpe], for
 // proj = Linear -> LayerNorm -> ReLU (make_mlp). On kFused under autograd it is one fused autograd
-// function (layers/sft_train.h), else the module's ATen forward.
+// function (layers/sft_train.h); on kFused without grad mode on the CPU the fused inference
+// path's row kernel (kernels::rpe_embed_rows, the same the first fused SFT layer runs in its
+// tiles); else the module's ATen forward.
 torch::Tensor embed_rpe_receiver_major(torch::nn::Sequential& proj, const torch::Tensor& rpe,
                                        FusionPath path);
 
