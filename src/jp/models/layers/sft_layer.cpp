@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "jp/core/check.h"
 #include "jp/models/layers/sft_kernels.h"
@@ -390,35 +391,46 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
   // take whole tiles, one at a time from a shared queue (parallel_dynamic), each thread with its
   // own tile buffers. The outputs do not depend on which thread computes a tile.
   const int64_t n_tiles = (own + tile - 1) / tile;
-  const int64_t n_shared_tiles = (recv_rows - own + tile - 1) / tile;
+  // The shared receivers' tiles hold their pairs with this copy's senders below `from` only.
+  const int64_t from = own < recv_rows ? shared->from : 0;
+  const int64_t shared_tile =
+      from > 0 ? std::clamp<int64_t>(kTileBytes / (from * dm * 4), 1, tile * n / from) : 1;
+  const int64_t n_shared_tiles = (recv_rows - own + shared_tile - 1) / shared_tile;
   parallel_dynamic(n_tiles + n_shared_tiles, [&](WorkQueue& tiles) {
     auto mem_buf = torch::empty({tile * n, dm}, opts);
     auto score_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
     auto prob_buf = bmm_attention ? torch::empty({tile, heads, n}, opts) : torch::Tensor();
-    float lse[kernels::kAttentionHeads];
+    // Shared receivers: their projection rows over the senders below `from` (contiguous) and
+    // the log-sum-exp of each row's scores.
+    auto gathered = from > 0 ? torch::empty({shared_tile * from, dm}, opts) : torch::Tensor();
+    std::vector<float> lse(static_cast<size_t>(from > 0 ? shared_tile * heads : 0));
     kernels::MemoryEdgeTile t = kt;
     for (int64_t ti; tiles.take(ti);) {
       if (ti >= n_tiles) {
-        // Receivers with a shared part, one at a time: the memory and attention over this copy's
+        // A tile of receivers with a shared part: the memory and attention over this copy's
         // senders below `from`, then the merge with the shared senders' attention.
-        const int64_t from = shared->from;
-        const int64_t j0 = own + (ti - n_tiles) * tile;
-        const int64_t rt = std::min(tile, recv_rows - j0);
+        const int64_t j0 = own + (ti - n_tiles) * shared_tile;
+        const int64_t rt = std::min(shared_tile, recv_rows - j0);
+        float* g = gathered.data_ptr<float>();
+        const float* p = fptr(*edge_projection);
+        for (int64_t r = 0; r < rt; ++r) {
+          std::copy(p + (j0 + r) * n * dm, p + (j0 + r) * n * dm + from * dm, g + r * from * dm);
+        }
         kernels::MemoryEdgeTile u = kt;
-        u.rows = 1;
+        u.rows = rt;
         u.senders = from;
         u.edge_pairs = 0;
+        u.edge = edge.data_ptr<float>() + j0 * n * de;  // not read: the projection is given
         u.mem = mem_buf.data_ptr<float>();
-        for (int64_t j = j0; j < j0 + rt; ++j) {
-          u.edge = edge.data_ptr<float>() + j * n * de;
-          u.recv = fptr(recv) + j * dm;
-          u.edge_projection = fptr(*edge_projection) + j * n * dm;
-          kernels::memory_edge_rows(u);
-          float* agg_row = agg.data_ptr<float>() + j * heads * dm;
-          kernels::attention_rows(u.mem, fptr(qk) + j * heads * dm, agg_row, 1, from, dm, lse);
-          kernels::merge_attention_rows(agg_row, lse, fptr(shared->agg) + (j - from) * heads * dm,
-                                        fptr(shared->lse) + (j - from) * heads, 1, dm);
-        }
+        u.recv = fptr(recv) + j0 * dm;
+        u.edge_projection = g;
+        kernels::memory_edge_rows(u);
+        float* agg_rows = agg.data_ptr<float>() + j0 * heads * dm;
+        kernels::attention_rows(u.mem, fptr(qk) + j0 * heads * dm, agg_rows, rt, from, dm,
+                                lse.data());
+        kernels::merge_attention_rows(agg_rows, lse.data(),
+                                      fptr(shared->agg) + (j0 - from) * heads * dm,
+                                      fptr(shared->lse) + (j0 - from) * heads, rt, dm);
         continue;
       }
       const int64_t j0 = ti * tile;
