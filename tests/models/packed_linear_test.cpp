@@ -3,7 +3,8 @@
 // being used after in-place changes, for another weight, for another view of one storage, after
 // train(), and for inference tensors changed in place. linear_train (the training Linear on the
 // packed kernels): outputs and every gradient against at::linear's, where packed_linear takes it,
-// and its independence of the thread count.
+// and its independence of the thread count. mlp_forward (Linear -> LayerNorm -> ReLU fused at
+// inference) against the modules.
 #include "jp/models/layers/packed_linear.h"
 
 #include <ATen/Parallel.h>
@@ -15,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "jp/models/layers/mlp.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -387,6 +389,56 @@ TEST(PackedLinearTest, ModuleKeepsTheLinearNamesAndMatchesIt) {
   seq->forward(x).sum().backward();
   ASSERT_TRUE(packed->weight.grad().defined());
   EXPECT_LT(max_abs_diff(packed->weight.grad(), x.sum(0).expand({32, 24})), 1e-5);
+}
+
+// mlp_forward: make_mlp's Linear -> LayerNorm -> ReLU runs fused at inference (packed GEMM, then
+// the norm and ReLU per row block) with the numbers of the modules' own forward, for every ISA,
+// 3-D and empty inputs, a block count that is not a multiple of the row block, a trailing plain
+// Linear and a start module; under autograd it is the modules' forward with their gradients.
+TEST(PackedLinearTest, MlpForwardFusesLinearNormReluAtInference) {
+  for (auto isa :
+       {kernels::KernelIsa::kGeneric, kernels::KernelIsa::kAvx2, kernels::KernelIsa::kAvx512}) {
+    if (!kernels::isa_supported(isa)) continue;
+    SCOPED_TRACE(kernels::isa_name(isa));
+    torch::manual_seed(11);
+    auto mlp = make_mlp({24, 32, 48}, 16);
+    // Non-trivial norm parameters, so that a missing gamma, beta or ReLU shows.
+    for (auto& p : mlp->named_parameters()) {
+      if (p.key().find("1.") == 0 || p.key().find("4.") == 0) p.value().data().normal_(0.5, 0.5);
+    }
+    mlp->eval();
+    torch::NoGradGuard no_grad;
+    for (const auto& x :
+         {torch::randn({5, 7, 24}), torch::randn({77, 24}), torch::randn({0, 24})}) {
+      const auto modules = mlp->forward(x);  // before any pack: ATen's modules
+      prepare_inference(*mlp, isa);
+      const auto fused = mlp_forward(mlp, x);
+      EXPECT_EQ(fused.sizes(), modules.sizes());
+      if (x.numel() > 0) {
+        EXPECT_LT(max_abs_diff(fused, modules), 1e-5);
+        EXPECT_GT(modules.abs().max().item<double>(), 0.1);
+      }
+      // From the fourth module on: the second Linear -> LN -> ReLU and the trailing Linear.
+      const auto h = mlp->ptr(2)->as<torch::nn::ReLU>()->forward(
+          mlp->ptr(1)->as<torch::nn::LayerNorm>()->forward(
+              mlp->ptr(0)->as<PackedLinear>()->forward(x)));
+      EXPECT_LT(max_abs_diff(mlp_forward(mlp, h, 3), fused), 1e-5);
+      mlp->train();  // drops the packs
+      mlp->eval();
+    }
+  }
+  // Under autograd: the modules' forward, gradients included.
+  torch::manual_seed(12);
+  auto mlp = make_mlp({16, 32}, 8);
+  prepare_inference(*mlp, kernels::best_isa());
+  auto x = torch::randn({40, 16}, torch::requires_grad());
+  const auto y = mlp_forward(mlp, x);
+  ASSERT_TRUE(y.requires_grad());
+  y.square().sum().backward();
+  const auto gx = x.grad().clone();
+  x.grad().zero_();
+  mlp->forward(x).square().sum().backward();
+  EXPECT_LT(max_abs_diff(gx, x.grad()), 1e-6);
 }
 
 }  // namespace

@@ -106,8 +106,8 @@ CvaeModelImpl::Encoded CvaeModelImpl::encode(const data::SceneBatch& batch) {
   check_scene_batch(batch, s, "CvaeModel");
   const size_t scenes = batch.num_actors.size();
   Encoded enc;
-  enc.actors = proj_actor->forward(actor_net(batch.actors));
-  enc.lanes = proj_lane->forward(lane_net(batch.lanes));
+  enc.actors = mlp_forward(proj_actor, actor_net(batch.actors));
+  enc.lanes = mlp_forward(proj_lane, lane_net(batch.lanes));
   for (size_t b = 0; b < scenes; ++b) {
     const int64_t n = batch.num_actors[b] + batch.num_lanes[b];
     JP_CHECK(batch.num_actors[b] >= 1, "CvaeModel: scene ", b, " has no actors");
@@ -226,7 +226,7 @@ torch::Tensor CvaeModelImpl::run_stack(SymmetricFusionTransformer& stack,
 
 LatentGaussian CvaeModelImpl::head_gaussian(torch::nn::Sequential& head,
                                             const torch::Tensor& tokens) {
-  auto params = head->forward(tokens);  // [..., 2 D_B]
+  auto params = mlp_forward(head, tokens);  // [..., 2 D_B]
   LatentGaussian g;
   const int64_t db = options_.latent_dim();
   g.mean = params.narrow(-1, 0, db);
@@ -244,7 +244,7 @@ ModelOutput CvaeModelImpl::decode(const torch::Tensor& latents, const Encoded& e
                                   const data::SceneBatch& batch) {
   const int64_t copies = latents.size(0);
   auto actors = enc.actors.unsqueeze(0).expand({copies, -1, -1});
-  auto tokens = dec_proj->forward(torch::cat({actors, latents}, -1));  // [C, sum N_a, D]
+  auto tokens = mlp_forward(dec_proj, torch::cat({actors, latents}, -1));  // [C, sum N_a, D]
   auto fused = run_stack(dec_sft, tokens, enc, batch);
   // The trajectory head in fp32 under bf16 autocast (precision.h says why).
   const AutocastSuspend fp32_head(fused.device());
@@ -277,7 +277,7 @@ ModelOutput CvaeModelImpl::forward(const data::SceneBatch& batch, const ForwardO
              "CvaeModel: targets must hold [", total, ", ", options_.simpl().pred_steps(),
              ", 2] futures, got ", t.pos_fut.sizes());
     auto z_gt = future_net(future_features(t.pos_fut, t.has_fut));
-    auto post_tokens = post_proj->forward(torch::cat({z_gt, enc.actors}, -1));
+    auto post_tokens = mlp_forward(post_proj, torch::cat({z_gt, enc.actors}, -1));
     const auto post = head_gaussian(
         post_head, run_stack(post_sft, post_tokens.unsqueeze(0), enc, batch).squeeze(0));
     // Reparameterised sample b = mu + sigma * eps (gradients reach mu_q and sigma_q).

@@ -52,7 +52,7 @@ ModelOutput MlpDecoderImpl::decode(const torch::Tensor& actor_embed, torch::Tens
   JP_CHECK(actor_embed.dim() == 2 && actor_embed.size(1) == d, "MlpDecoder: embed must be [M, ",
            d, "], got ", actor_embed.sizes());
   // LN over all K*D features, then mode-major view (§8A.7).
-  auto embed = multihead_proj->forward(actor_embed).view({-1, modes, d}).permute({1, 0, 2});
+  auto embed = mlp_forward(multihead_proj, actor_embed).view({-1, modes, d}).permute({1, 0, 2});
   ModelOutput out;
   auto mode_logits = cls->forward(embed).view({modes, -1}).permute({1, 0});
   out.probs = mode_logits.softmax(/*dim=*/1);

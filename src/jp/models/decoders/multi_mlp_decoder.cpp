@@ -61,7 +61,7 @@ ModelOutput MultiMlpDecoderImpl::decode_modes(const torch::Tensor& mode_embed,
   std::vector<torch::Tensor> scores, params;
   for (int64_t k = 0; k < modes; ++k) {
     auto& head = heads_[static_cast<size_t>(k)];
-    auto embed = head.proj->forward(mode_embed.select(1, k));  // [M, D]
+    auto embed = mlp_forward(head.proj, mode_embed.select(1, k));  // [M, D]
     scores.push_back(head.cls->forward(embed));                 // [M, 1]
     params.push_back(head.reg->forward(embed).view({-1, points, 2}));
   }

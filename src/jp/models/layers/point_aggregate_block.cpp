@@ -18,7 +18,7 @@ PointAggregateBlockImpl::PointAggregateBlockImpl(const PointAggregateBlockOption
 }
 
 torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
-  auto h = fc1_->forward(x);                                      // [N_l, P, H]
+  auto h = mlp_forward(fc1_, x);                                  // [N_l, P, H]
   auto pooled = std::get<0>(h.max(/*dim=*/1, /*keepdim=*/true));  // [N_l, 1, H]
   // fc2's first Linear of cat([h, pooled]) = W_h h + (W_p pooled + b): the pooled half is the
   // same for the P points of a lane, so it is computed once per lane (architecture.md §4; the
@@ -27,7 +27,7 @@ torch::Tensor PointAggregateBlockImpl::forward(const torch::Tensor& x) {
   const auto w_points = split_weight(false), w_pooled = split_weight(true);
   auto y = packed_linear(h, w_points, {}, packs_.find(w_points)) +
            packed_linear(pooled, w_pooled, first->bias, packs_.find(w_pooled));
-  for (auto it = fc2_->begin() + 1; it != fc2_->end(); ++it) y = it->forward(y);
+  y = mlp_forward(fc2_, y, 1);
   auto out = norm_(x + y);
   if (options_.aggregate_out()) return std::get<0>(out.max(/*dim=*/1));  // [N_l, H]
   return out;

@@ -594,6 +594,24 @@ void merge_attention_rows(float* agg, float* lse, const float* agg_b, const floa
 }
 
 JP_KERNEL_CLONES
+void layer_norm_rows(float* x, int64_t rows, int64_t dim, const float* gamma, const float* beta,
+                     float eps, bool relu) {
+  check_dim(dim);
+  const int nv = static_cast<int>(dim / kLanes);
+  const float inv_dim = 1.f / static_cast<float>(dim);
+  for (int64_t r = 0; r < rows; ++r) {
+    float* row = x + r * dim;
+    float mean, rstd;
+    moments(row, nv, inv_dim, eps, &mean, &rstd);
+    if (relu) {
+      normalize<true>(row, mean, rstd, gamma, beta, row, nv);
+    } else {
+      normalize<false>(row, mean, rstd, gamma, beta, row, nv);
+    }
+  }
+}
+
+JP_KERNEL_CLONES
 void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, const float* gamma,
                     const float* beta, float* e, int64_t rows, int64_t channels, int64_t dim,
                     float eps) {

@@ -93,6 +93,11 @@ void attention_rows(const float* p, const float* qk, float* agg, int64_t rows, i
 void merge_attention_rows(float* agg, float* lse, const float* agg_b, const float* lse_b,
                           int64_t rows, int64_t dim);
 
+// LayerNorm over each row of x [rows, dim], in place: x = (x - mean) rstd gamma + beta, then
+// max(x, 0) when relu (make_mlp's LayerNorm -> ReLU after a Linear layer, mlp_forward).
+void layer_norm_rows(float* x, int64_t rows, int64_t dim, const float* gamma, const float* beta,
+                     float eps, bool relu);
+
 // RPE embedding (proj_rpe_scene, §2.4): e[r, :] = relu(LN(W rpe[r, :] + bias)),
 // rpe: [rows, C], weight_t: W^T [C, D] (contiguous), e: [rows, D].
 void rpe_embed_rows(const float* rpe, const float* weight_t, const float* bias, const float* gamma,

@@ -139,8 +139,8 @@ FusionOutput FusionNetImpl::forward(const torch::Tensor& actors, const torch::Te
                                     const std::vector<int64_t>& num_lanes, bool need_lanes) {
   JP_CHECK(rpe.size() == num_actors.size() && rpe.size() == num_lanes.size(),
            "FusionNet: per-scene rpe/num_actors/num_lanes differ in length");
-  auto actor_tokens = proj_actor->forward(actors);
-  auto lane_tokens = proj_lane->forward(lanes);
+  auto actor_tokens = mlp_forward(proj_actor, actors);
+  auto lane_tokens = mlp_forward(proj_lane, lanes);
   std::vector<torch::Tensor> actors_out;
   std::vector<torch::Tensor> lanes_out;
   int64_t actor_offset = 0;

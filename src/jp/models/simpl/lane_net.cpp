@@ -18,7 +18,7 @@ LaneNetImpl::LaneNetImpl(const LaneNetOptions& options) : options_(options) {
 torch::Tensor LaneNetImpl::forward(const torch::Tensor& lanes) {
   JP_CHECK(lanes.dim() == 3 && lanes.size(2) == options_.in_channels(),
            "LaneNet: lanes must be [N_l, P, ", options_.in_channels(), "], got ", lanes.sizes());
-  return aggre2(aggre1(proj->forward(lanes)));
+  return aggre2(aggre1(mlp_forward(proj, lanes)));
 }
 
 }  // namespace jp::models
