@@ -472,10 +472,10 @@ torch::Tensor SftLayerImpl::forward_fused_inplace(const torch::Tensor& node, tor
 CopyShared SftLayerImpl::share_across_copies(const torch::Tensor& node, const torch::Tensor& edge,
                                              SftRows rows, int64_t from) {
   JP_CHECK(fused_applicable(node, edge) && node.dim() == 2 && edge.dim() == 3 &&
-               edge.size(0) == node.size(0) && edge.size(1) == node.size(0) &&
-               edge.size(2) == options_.d_edge(),
-           "SftLayer::share_across_copies: needs prepared weights, node [N, D] and edge [N, N, "
-           "D_e] on the CPU in float");
+               edge.is_contiguous() && edge.size(0) == node.size(0) &&
+               edge.size(1) == node.size(0) && edge.size(2) == options_.d_edge(),
+           "SftLayer::share_across_copies: needs prepared weights, node [N, D] and a contiguous "
+           "edge [N, N, D_e] on the CPU in float");
   const int64_t n = node.size(0);
   JP_CHECK(from >= 0 && from <= n, "SftLayer::share_across_copies: bad row ", from, " of ", n);
   torch::NoGradGuard no_grad;
@@ -493,7 +493,7 @@ CopyShared SftLayerImpl::share_across_copies(const torch::Tensor& node, const to
     return s;
   }
   const int64_t m = n - from;
-  s.rows = node.narrow(0, from, m).contiguous().clone();
+  s.rows = node.narrow(0, from, m).clone(at::MemoryFormat::Contiguous);
   const auto w_s = memory_weight(1), w_t = memory_weight(2);
   const auto recv =
       packed_linear(s.rows, w_s, memory_linear_->bias, packs_.find(w_s)).contiguous();  // [M, D]
@@ -501,7 +501,6 @@ CopyShared SftLayerImpl::share_across_copies(const torch::Tensor& node, const to
   const auto qk = folded_query(s.rows).contiguous();                                    // [M, H, D]
   s.agg = torch::empty({m, heads, dm}, node.options());
   s.lse = torch::empty({m, heads}, node.options());
-  const auto edge_c = edge.contiguous();
   const int64_t de = options_.d_edge();
   kernels::MemoryEdgeTile kt;
   kt.send = fptr(send);
@@ -521,8 +520,8 @@ CopyShared SftLayerImpl::share_across_copies(const torch::Tensor& node, const to
     t.mem = mem.data_ptr<float>();
     for (int64_t b; blocks.take(b);) {
       for (int64_t r = b * kBlock; r < std::min(m, (b + 1) * kBlock); ++r) {
-        const int64_t pair0 = (from + r) * n + from;     // (receiver from + r, sender from)
-        t.edge = edge_c.data_ptr<float>() + pair0 * de;  // not written: edge_pairs = 0
+        const int64_t pair0 = (from + r) * n + from;   // (receiver from + r, sender from)
+        t.edge = edge.data_ptr<float>() + pair0 * de;  // not read: the projection is given
         t.recv = fptr(recv) + r * dm;
         t.edge_projection = fptr(s.edge_projection) + pair0 * dm;
         kernels::memory_edge_rows(t);

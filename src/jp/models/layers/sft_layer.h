@@ -112,8 +112,9 @@ class SftLayerImpl : public torch::nn::Module, public InferencePacked {
   torch::Tensor forward_fused_inplace(const torch::Tensor& node, torch::Tensor& edge, SftRows rows,
                                       int64_t tile_rows, const EdgeEmbedding* embed = nullptr,
                                       const CopyShared* shared = nullptr);
-  // What copies of a scene with this edge [N, N, D_e] share in this layer (CopyShared) when their
-  // node rows >= from are `node`'s (from = N: only the memory GEMM). fused_applicable inputs only.
+  // What copies of a scene with this contiguous edge [N, N, D_e] share in this layer (CopyShared)
+  // when their node rows >= from are `node`'s (from = N: only the memory GEMM). fused_applicable
+  // inputs only.
   CopyShared share_across_copies(const torch::Tensor& node, const torch::Tensor& edge, SftRows rows,
                                  int64_t from);
   // E W_e^T for edge [N, N, D_e] receiver-major: [N, N, D] (fused_applicable inputs only).
