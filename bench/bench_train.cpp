@@ -13,6 +13,7 @@
 //   resident before its first iteration (VmHWM after the run minus VmRSS before it, freed heap
 //   returned first), and faults, the minor page faults per step after the first.
 // BM_LinearTrain/...: one Linear layer's forward and backward, ATen against models::linear_train.
+// BM_ActorNetTrain/...: ActorNet's forward and backward, ATen against the training kernels.
 // BM_ForwardVsRecombine/<N_a>: eval-mode forward of one scene with N_a actors and 128 lane
 //   tokens, and (counter recombine_us) the beam-search recombination of its scored actors'
 //   marginal modes into 6 worlds; ratio = forward / recombination.
@@ -39,6 +40,7 @@
 #include "jp/joint/recombination.h"
 #include "jp/losses/simpl_loss.h"
 #include "jp/models/layers/packed_linear.h"
+#include "jp/models/simpl/actor_net.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/models/threads.h"
 #include "jp/train/adam_step.h"
@@ -97,10 +99,11 @@ void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
 // and reports the time split forward (with the loss) / backward / Adam, ms per step.
 void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na, int64_t nl,
-                     int threads = 1) {
+                     int threads = 1, bool aten_actor_net = false) {
   jp::models::set_num_threads(threads);
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
+  if (aten_actor_net) model->actor_net->set_inference_kernels(false);
   model->train();
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
@@ -217,16 +220,26 @@ BENCHMARK(BM_TrainFromCache)
 // BM_TrainStepPath/<path>/<N_a>/<N_l>/<threads>: the same step with the SFT layers on path 0
 // (reference: the reference's own [N, N, 3D] maths, in process, and torch's Adam::step), 1
 // (factorized: the same maths as ATen ops under autograd) or 2 (fused: the pair chain as one
-// autograd function, the trainer's default), at 1 or 2 threads, and BM_ForwardFused: the
+// autograd function, the trainer's default), or 3 (fused with ActorNet on its ATen modules: the
+// fused path before ActorNet's training kernels, layers/conv1d_train.h), at 1 or 2 threads, and
+// BM_ForwardFused: the
 // eval-mode fused inference forward of the same scene, for the ratios of the training issue
 // (training step / reference step, training step / inference forward).
+jp::models::FusionPath path_of(int64_t arg) {
+  return arg == 0   ? jp::models::FusionPath::kReference
+         : arg == 1 ? jp::models::FusionPath::kFactorized
+                    : jp::models::FusionPath::kFused;
+}
+
+std::string path_label(int64_t arg) {
+  return arg == 3 ? "fused, ActorNet on ATen" : jp::models::to_string(path_of(arg));
+}
+
 void BM_TrainStepPath(benchmark::State& state) {
-  const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
-                    : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
-                                          : jp::models::FusionPath::kFused;
-  run_train_steps(state, path, state.range(1), state.range(2), static_cast<int>(state.range(3)));
+  run_train_steps(state, path_of(state.range(0)), state.range(1), state.range(2),
+                  static_cast<int>(state.range(3)), state.range(0) == 3);
   jp::models::set_num_threads(1);
-  state.SetLabel(jp::models::to_string(path));
+  state.SetLabel(path_label(state.range(0)));
 }
 BENCHMARK(BM_TrainStepPath)
     ->ArgsProduct({{0, 1, 2}, {16}, {64}, {1}})
@@ -235,16 +248,19 @@ BENCHMARK(BM_TrainStepPath)
     ->Args({2, 16, 64, 2})
     ->Args({2, 32, 128, 2})
     ->Args({2, 64, 256, 2})
+    ->ArgsProduct({{3}, {16}, {64}, {1, 2}})
+    ->ArgsProduct({{3}, {64}, {256}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
 // BM_TrainStepReal/<path>/<threads>: the golden learning curve's step, on the shared real scenes:
 // one full batch of the four curve scenes (08a8b0c9, 0a0a2bb7, 194e339a, 24520ce8; 15-20 actors
 // and 58-75 lanes each), eval mode (no dropout), SIMPL loss, backward, Adam, with the SFT layers
-// on path 0 (reference, in process, torch's Adam::step), 1 (factorized) or 2 (fused, the
-// trainer's default), at 1 or 2 threads. Counter python_ms: the median `seconds` of the
-// reference's own Python step on that batch (golden/training/reference_curve_4dev.jsonl, another
-// run on this machine class). BM_ForwardReal: the fused inference forward of the same batch.
+// on path 0 (reference, in process, torch's Adam::step), 1 (factorized), 2 (fused, the
+// trainer's default) or 3 (fused, ActorNet on ATen), at 1 or 2 threads. Counter python_ms: the
+// median `seconds` of the reference's own Python step on that batch
+// (golden/training/reference_curve_4dev.jsonl, another run on this machine class). BM_ForwardReal:
+// the fused inference forward of the same batch.
 struct RealBatch {
   std::optional<jp::data::CollatedBatch> batch;
   std::string error;
@@ -305,12 +321,11 @@ void BM_TrainStepReal(benchmark::State& state) {
     state.SkipWithError(real.error.c_str());
     return;
   }
-  const auto path = state.range(0) == 0   ? jp::models::FusionPath::kReference
-                    : state.range(0) == 1 ? jp::models::FusionPath::kFactorized
-                                          : jp::models::FusionPath::kFused;
+  const auto path = path_of(state.range(0));
   jp::models::set_num_threads(static_cast<int>(state.range(1)));
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
+  if (state.range(0) == 3) model->actor_net->set_inference_kernels(false);
   model->eval();  // no dropout: the steps are deterministic
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
@@ -327,13 +342,15 @@ void BM_TrainStepReal(benchmark::State& state) {
   }
   jp::models::set_num_threads(1);
   if (const double python = python_step_ms(); python > 0) state.counters["python_ms"] = python;
-  state.SetLabel(jp::models::to_string(path));
+  state.SetLabel(path_label(state.range(0)));
 }
 BENCHMARK(BM_TrainStepReal)
     ->Args({0, 1})
     ->Args({1, 1})
     ->Args({2, 1})
     ->Args({2, 2})
+    ->Args({3, 1})
+    ->Args({3, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
@@ -376,6 +393,44 @@ void BM_AdamStep(benchmark::State& state) {
   state.SetLabel(state.range(0) == 0 ? "torch Adam::step" : "train::adam_step");
 }
 BENCHMARK(BM_AdamStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// BM_ActorNetTrain/<impl>/<N_a>/<threads>: the full ActorNet's forward and backward (a weighted
+// sum of squares of its output as the loss, every parameter's gradient) for N_a actors of 48
+// steps: impl 0 the ATen modules (oneDNN's convolutions), 1 the channels-last training kernels
+// (layers/conv1d_train.h). Counters: forward_ms and backward_ms per step.
+void BM_ActorNetTrain(benchmark::State& state) {
+  jp::models::set_num_threads(static_cast<int>(state.range(2)));
+  torch::manual_seed(0);
+  jp::models::ActorNet net(jp::models::ActorNetOptions{});
+  net->set_inference_kernels(state.range(0) == 1);
+  const auto x = torch::randn({state.range(1), 14, 48});
+  const auto weights = torch::linspace(-1, 2, 128);
+  if (state.range(0) == 1 && !net->train_kernels_applicable(x)) {
+    state.SkipWithError("the training kernels do not apply");
+    return;
+  }
+  using Clock = std::chrono::steady_clock;
+  double forward_s = 0, backward_s = 0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    const auto loss = (net(x) * weights).square().sum();
+    const auto t1 = Clock::now();
+    net->zero_grad();
+    loss.backward();
+    const auto t2 = Clock::now();
+    forward_s += std::chrono::duration<double>(t1 - t0).count();
+    backward_s += std::chrono::duration<double>(t2 - t1).count();
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["forward_ms"] = 1e3 * forward_s / n;
+  state.counters["backward_ms"] = 1e3 * backward_s / n;
+  state.SetLabel(state.range(0) == 1 ? "kernels" : "aten");
+}
+BENCHMARK(BM_ActorNetTrain)
+    ->ArgsProduct({{0, 1}, {16, 64}, {1}})
+    ->ArgsProduct({{0, 1}, {64}, {2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // BM_LinearTrain/<impl>/<M>/<K>/<N>/<threads>: one Linear layer's forward and backward (y = x W^T
 // + b, the gradients of x, W and b) for M rows: impl 0 ATen (at::linear and its autograd:

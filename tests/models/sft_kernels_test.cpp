@@ -98,6 +98,16 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
         auto a = torch::randn({m, k});
         auto packed = kernels::pack_linear_weight(wide.data_ptr<float>() + 3, n, k, k + 5, isa);
         EXPECT_EQ(packed.isa, isa);
+        if (m == 0) {
+          // The same panels from B = W^T given row-major, rows N + 16 apart (pack_matrix).
+          auto b_wide = torch::zeros({k, n + 16});
+          b_wide.narrow(1, 0, n).copy_(w.t());
+          const auto from_rows = kernels::pack_matrix(b_wide.data_ptr<float>(), k, n, n + 16, isa);
+          EXPECT_EQ(from_rows.isa, isa);
+          EXPECT_EQ(from_rows.k, k);
+          EXPECT_EQ(from_rows.n, n);
+          EXPECT_TRUE(from_rows.data == packed.data);
+        }
         auto bias = torch::randn({n});
         auto c = torch::full({m, n}, 7.f);
         auto cb = torch::full({m, n}, 7.f);
@@ -151,6 +161,8 @@ TEST(SftKernelsTest, PackingRejectsUnsupportedShapesClearly) {
     EXPECT_NE(std::string(e.what()).find("N % 16 == 0"), std::string::npos) << e.what();
   }
   EXPECT_THROW((void)kernels::pack_linear_weight(w.data_ptr<float>(), 16, 8, 4), std::exception);
+  EXPECT_THROW((void)kernels::pack_matrix(w.data_ptr<float>(), 8, 24, 24), std::exception);
+  EXPECT_THROW((void)kernels::pack_matrix(w.data_ptr<float>(), 8, 16, 8), std::exception);
 }
 
 // The pair memory and edge update of one tile, composed from ATen ops in double.

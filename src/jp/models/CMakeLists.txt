@@ -10,6 +10,7 @@ jp_add_library(models
     layers/res1d.cpp
     layers/conv1d_kernels.cpp
     layers/conv1d_block.cpp
+    layers/conv1d_train.cpp
     layers/point_aggregate_block.cpp
     layers/multihead_attention.cpp
     layers/sft_kernels.cpp

@@ -9,6 +9,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/conv1d_kernels.h"
+#include "jp/models/layers/conv1d_train.h"
 #include "jp/models/layers/packed_linear.h"
 #include "jp/models/parallel.h"
 
@@ -35,6 +36,14 @@ torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
 torch::Tensor Conv1dBlockImpl::forward_channels_last(const torch::Tensor& x) {
   return channels_last::group_norm(channels_last::conv1d(x, *conv_, packs_), *norm_, {},
                                    options_.activation());
+}
+
+torch::Tensor Conv1dBlockImpl::forward_train_channels_last(const torch::Tensor& x) {
+  return channels_last::conv_norm_train(x, *conv_, *norm_, {}, options_.activation());
+}
+
+bool Conv1dBlockImpl::train_kernels_take() const {
+  return channels_last::train_kernels_take(*conv_, *norm_);
 }
 
 bool Conv1dBlockImpl::channels_last_applicable() const {
@@ -77,22 +86,24 @@ torch::Tensor gemm_weight(const torch::nn::Conv1dImpl& conv) {
   return weight.reshape({weight.size(0), weight.size(1) * weight.size(2)});  // no copy
 }
 
-bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm,
-                const WeightPacks& packs) {
+bool kernel_geometry(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm) {
   const auto& co = conv.options;
-  const auto& no = norm.options;
   const int64_t k = co.kernel_size()->at(0);
   const auto* pad = get_if<torch::ExpandingArray<1>>(&co.padding());
   const bool geometry = co.dilation()->at(0) == 1 && co.groups() == 1 && !co.bias() &&
                         pad != nullptr &&
                         ((k == 1 && (*pad)->at(0) == 0) || (k == 3 && (*pad)->at(0) == 1));
+  const bool zero_padding = holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
+  return geometry && zero_padding && norm.options.num_groups() == 1 && norm.options.affine();
+}
+
+bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm,
+                const WeightPacks& packs) {
   const bool need_grad =
       torch::GradMode::is_enabled() &&
-      (conv.weight.requires_grad() || (no.affine() && norm.weight.requires_grad()));
-  const bool zero_padding = holds_alternative<torch::enumtype::kZeros>(co.padding_mode());
-  return geometry && zero_padding && !need_grad && no.num_groups() == 1 && no.affine() &&
-         cpu_float(conv.weight) && cpu_float(norm.weight) && cpu_float(norm.bias) &&
-         packs.prepared();
+      (conv.weight.requires_grad() || (norm.options.affine() && norm.weight.requires_grad()));
+  return kernel_geometry(conv, norm) && !need_grad && cpu_float(conv.weight) &&
+         cpu_float(norm.weight) && cpu_float(norm.bias) && packs.prepared();
 }
 
 torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,

@@ -36,6 +36,11 @@ class Conv1dBlockImpl : public torch::nn::Module, public InferencePacked {
   torch::Tensor forward_channels_last(const torch::Tensor& x);
   bool channels_last_applicable() const;
 
+  // The channels-last training path (layers/conv1d_train.h): the same maths with autograd, for
+  // x [B, L, C_in] contiguous, where train_kernels_take().
+  torch::Tensor forward_train_channels_last(const torch::Tensor& x);
+  bool train_kernels_take() const;
+
   void train(bool on = true) override;
   void pack_weights(kernels::KernelIsa isa) override;
   void drop_packs() override { packs_.clear(); }
@@ -55,6 +60,11 @@ namespace channels_last {
 
 // The conv weight [O, C_in, k] as the GEMM weight [O, C_in k] (a view) that `packs` hold.
 torch::Tensor gemm_weight(const torch::nn::Conv1dImpl& conv);
+
+// True for the convolutions and GroupNorms the channels-last kernels compute: conv of kernel 1
+// with padding 0 or kernel 3 with padding 1, zero padding, no bias, dilation 1, one group; norm
+// with one group and an affine.
+bool kernel_geometry(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm);
 
 // True when `conv` (kernel 1, or kernel 3 with padding 1; no bias, dilation 1, one group) and the
 // GroupNorm `norm` (one group, affine) after it can run on the kernels, with no gradient needed

@@ -30,6 +30,24 @@ void group_norm1(const float* x, float* y, const float* gamma, const float* beta
                  const float* residual, int64_t batch, int64_t length, int64_t channels,
                  float eps, bool relu, int64_t from);
 
+// The adjoint of conv3_im2col (the training path's input gradient): for each sample, d_x is
+// overwritten with the sum over the columns that read each element,
+//   dx[b, s, c] = sum of col[b, t, 3 c + k] over (t, k) with stride * t + k - 1 == s.
+// col: [batch, conv3_out_length(length, stride), 3 * channels], dx: [batch, length, channels].
+void conv3_col2im(const float* col, float* dx, int64_t batch, int64_t length, int64_t channels,
+                  int64_t stride);
+
+// The backward of group_norm1 (from = 0) for whole samples. x is the GroupNorm's input, y the
+// forward's output act(norm(x) + residual), dy the gradient of y. With z = norm(x) + residual
+// and d_z = dy, masked by y > 0 when relu:
+//   dx[b] = rstd_b (g - mean(g) - xhat mean(g xhat)), g = d_z gamma, xhat = (x - mean_b) rstd_b,
+//   dgamma[b, c] = sum_t d_z xhat and dbeta[b, c] = sum_t d_z (per sample: the caller sums them),
+//   dres = d_z when dres is not null (the residual's gradient).
+// The statistics are recomputed as group_norm1 computes them. dx may be dy.
+void group_norm1_backward(const float* x, const float* y, const float* dy, const float* gamma,
+                          float* dx, float* dres, float* dgamma, float* dbeta, int64_t batch,
+                          int64_t length, int64_t channels, float eps, bool relu);
+
 // y += upsample(x), the linear interpolation of F.interpolate(mode='linear',
 // align_corners=False) from `length` to 2 * length steps (scale 0.5, as torch computes it).
 // x: [batch, length, channels], y: [batch, 2 * length, channels].

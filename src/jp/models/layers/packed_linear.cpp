@@ -167,9 +167,8 @@ class LinearTrainFunction : public torch::autograd::Function<LinearTrainFunction
     Variable dx, dw, db;
     if (ctx->needs_input_grad(0)) {
       if (wide_k) {
-        // d_x = d_y W: B = W [N, K] is the "Linear weight" W^T [K, N] packed.
-        const auto w_t = w.t().contiguous();
-        const auto packed = kernels::pack_linear_weight(w_t.data_ptr<float>(), k, n, n);
+        // d_x = d_y W: B = W [N, K], row-major.
+        const auto packed = kernels::pack_matrix(w.data_ptr<float>(), n, k, w.stride(0));
         dx = torch::empty({m, k}, x.options());
         gemm_rows(dy.data_ptr<float>(), m, packed, nullptr, dx.data_ptr<float>());
       } else {

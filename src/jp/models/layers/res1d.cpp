@@ -3,6 +3,7 @@
 #include <numeric>
 
 #include "jp/models/layers/conv1d_block.h"
+#include "jp/models/layers/conv1d_train.h"
 
 namespace jp::models {
 
@@ -51,6 +52,28 @@ torch::Tensor Res1dImpl::forward_channels_last(const torch::Tensor& x, bool last
         *(*downsample_)[1]->as<torch::nn::GroupNorm>(), {}, /*relu=*/false);
   }
   return channels_last::group_norm(h, *bn2_, shortcut, options_.activation(), last_step_only);
+}
+
+torch::Tensor Res1dImpl::forward_train_channels_last(const torch::Tensor& x) {
+  const auto h = channels_last::conv_norm_train(x, *conv1_, *bn1_, {}, /*relu=*/true);
+  torch::Tensor shortcut = x;
+  if (downsample_) {
+    shortcut = channels_last::conv_norm_train(x, *(*downsample_)[0]->as<torch::nn::Conv1d>(),
+                                              *(*downsample_)[1]->as<torch::nn::GroupNorm>(), {},
+                                              /*relu=*/false);
+  }
+  return channels_last::conv_norm_train(h, *conv2_, *bn2_, shortcut, options_.activation());
+}
+
+bool Res1dImpl::train_kernels_take() const {
+  if (!channels_last::train_kernels_take(*conv1_, *bn1_) ||
+      !channels_last::train_kernels_take(*conv2_, *bn2_)) {
+    return false;
+  }
+  if (!downsample_) return true;
+  const auto* conv = (*downsample_)[0]->as<torch::nn::Conv1d>();
+  const auto* norm = (*downsample_)[1]->as<torch::nn::GroupNorm>();
+  return conv != nullptr && norm != nullptr && channels_last::train_kernels_take(*conv, *norm);
 }
 
 bool Res1dImpl::channels_last_applicable() const {

@@ -40,6 +40,11 @@ class Res1dImpl : public torch::nn::Module, public InferencePacked {
   torch::Tensor forward_channels_last(const torch::Tensor& x, bool last_step_only = false);
   bool channels_last_applicable() const;
 
+  // The channels-last training path (layers/conv1d_train.h): the same maths with autograd, for
+  // x [B, L, C_in] contiguous -> [B, L', C_out] (every step), where train_kernels_take().
+  torch::Tensor forward_train_channels_last(const torch::Tensor& x);
+  bool train_kernels_take() const;
+
   const Res1dOptions& options() const { return options_; }
 
   void train(bool on = true) override;

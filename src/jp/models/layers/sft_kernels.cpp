@@ -667,13 +667,41 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw, Ke
   b.data.resize(static_cast<size_t>(k * n));
   const int64_t panel = panel_width(isa);
   float* out = b.data.data();
+  // out[kk * width + j] = w[(col0 + j) * ldw + kk] per panel, in blocks of kBlock values of kk:
+  // each weight row is read a cache line at a time and the block's writes stay in L1.
+  constexpr int64_t kBlock = 16;
   for (int64_t col0 = 0; col0 < n; col0 += panel) {
     const int64_t width = std::min(panel, n - col0);
-    for (int64_t kk = 0; kk < k; ++kk) {
-      for (int64_t j = 0; j < width; ++j) *out++ = w[(col0 + j) * ldw + kk];
+    for (int64_t kk0 = 0; kk0 < k; kk0 += kBlock) {
+      const int64_t rows = std::min(kBlock, k - kk0);
+      for (int64_t j = 0; j < width; ++j) {
+        const float* src = w + (col0 + j) * ldw + kk0;
+        float* dst = out + kk0 * width + j;
+        for (int64_t t = 0; t < rows; ++t) dst[t * width] = src[t];
+      }
     }
+    out += k * width;
   }
   return b;
+}
+
+PackedB pack_matrix(const float* b, int64_t k, int64_t n, int64_t ldb, KernelIsa isa) {
+  JP_CHECK(n > 0 && k > 0 && n % 16 == 0 && n <= kMaxDim && k <= kMaxDim && ldb >= n,
+           "pack_matrix: need N % 16 == 0, N and K in [1, 1024], ldb >= N; got N ", n, ", K ", k,
+           ", ldb ", ldb);
+  JP_CHECK(isa_supported(isa), "pack_matrix: ", isa_name(isa), " not supported here");
+  PackedB packed;
+  packed.k = k;
+  packed.n = n;
+  packed.isa = isa;
+  packed.data.resize(static_cast<size_t>(k * n));
+  const int64_t panel = panel_width(isa);
+  float* out = packed.data.data();
+  for (int64_t col0 = 0; col0 < n; col0 += panel) {
+    const int64_t width = std::min(panel, n - col0);
+    for (int64_t kk = 0; kk < k; ++kk, out += width) std::copy_n(b + kk * ldb + col0, width, out);
+  }
+  return packed;
 }
 
 void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias) {

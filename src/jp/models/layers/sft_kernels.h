@@ -31,6 +31,10 @@ struct PackedB {
 PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw,
                            KernelIsa isa = best_isa());
 
+// B [K, N] given row-major (rows ldb floats apart), packed as pack_linear_weight packs W^T: the
+// same PackedB for B = W^T, without the transposed read.
+PackedB pack_matrix(const float* b, int64_t k, int64_t n, int64_t ldb, KernelIsa isa = best_isa());
+
 // C [M, N] = A [M, K] B (+ bias [N] on every row when bias is not null), A and C row-major and
 // contiguous (lda = K, ldc = N); M may be anything >= 0. Single-threaded: callers split M.
 void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bias = nullptr);

@@ -6,6 +6,7 @@
 
 #include "jp/core/check.h"
 #include "jp/models/layers/conv1d_kernels.h"
+#include "jp/models/precision.h"
 
 namespace jp::models {
 
@@ -37,6 +38,7 @@ torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
            "ActorNet: actors must be [N_a, ", options_.in_channels(), ", L], got ",
            actors.sizes());
   if (use_kernels_ && kernels_applicable(actors)) return forward_kernels(actors);
+  if (use_kernels_ && train_kernels_applicable(actors)) return forward_train_kernels(actors);
   std::vector<torch::Tensor> scales;
   auto out = actors;
   for (auto& group : blocks_) {
@@ -71,6 +73,25 @@ bool ActorNetImpl::kernels_applicable(const torch::Tensor& actors) const {
   return output->channels_last_applicable();
 }
 
+bool ActorNetImpl::train_kernels_applicable(const torch::Tensor& actors) const {
+  if (!actors.device().is_cpu() || actors.scalar_type() != torch::kFloat ||
+      !torch::GradMode::is_enabled() || autocast_active(actors.device())) {
+    return false;
+  }
+  bool grad = actors.requires_grad();
+  for (const auto& p : parameters()) grad = grad || p.requires_grad();
+  if (!grad) return false;
+  for (const auto& group : blocks_) {
+    for (const auto& block : group) {
+      if (!block->train_kernels_take()) return false;
+    }
+  }
+  for (const auto& block : laterals_) {
+    if (!block->train_kernels_take()) return false;
+  }
+  return output->train_kernels_take();
+}
+
 // The same computation as forward() in [N_a, L, C] layout, where each convolution is one GEMM.
 torch::Tensor ActorNetImpl::forward_kernels(const torch::Tensor& actors) {
   torch::NoGradGuard no_grad;
@@ -93,6 +114,32 @@ torch::Tensor ActorNetImpl::forward_kernels(const torch::Tensor& actors) {
     out = lateral;
   }
   return output->forward_channels_last(out, /*last_step_only=*/true);  // [N_a, hidden]
+}
+
+// forward_kernels' computation under autograd (layers/conv1d_train.h): each Conv1d -> GroupNorm
+// (-> + shortcut) (-> ReLU) one node on our kernels; the FPN's upsampling and the last step's
+// selection ATen's.
+torch::Tensor ActorNetImpl::forward_train_kernels(const torch::Tensor& actors) {
+  std::vector<torch::Tensor> scales;
+  auto out = actors.transpose(1, 2).contiguous();  // [N_a, L, C]
+  for (auto& group : blocks_) {
+    for (auto& block : group) out = block->forward_train_channels_last(out);
+    scales.push_back(out);
+  }
+  out = laterals_.back()->forward_train_channels_last(scales.back());
+  for (int64_t s = static_cast<int64_t>(scales.size()) - 2; s >= 0; --s) {
+    const auto& scale = scales[static_cast<size_t>(s)];
+    JP_CHECK(scale.size(1) == 2 * out.size(1), "ActorNet: FPN length mismatch (", scale.size(1),
+             " vs 2 x ", out.size(1),
+             "); the history length must be divisible by 2^(n_fpn_scale-1)");
+    const auto up =
+        at::upsample_linear1d(out.transpose(1, 2), {scale.size(1)}, /*align_corners=*/false);
+    out = (laterals_[static_cast<size_t>(s)]->forward_train_channels_last(scale) +
+           up.transpose(1, 2))
+              .contiguous();
+  }
+  out = output->forward_train_channels_last(out);
+  return out.select(1, out.size(1) - 1);  // last time step, [N_a, hidden]
 }
 
 }  // namespace jp::models

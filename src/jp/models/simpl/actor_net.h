@@ -28,12 +28,16 @@ class ActorNetImpl : public torch::nn::Module {
   // actors [N_a, C, L] (L divisible by 2^(n_fpn_scale-1)) -> [N_a, hidden_size]. Runs the
   // channels-last CPU inference kernels (one GEMM per convolution over im2col rows, fused
   // GroupNorm rows; the same maths) when they are enabled and applicable: CPU float32 and no
-  // gradient needed. Otherwise the ATen modules, as the reference.
+  // gradient needed. Under autograd the channels-last training kernels (the same maths, see
+  // train_kernels_applicable). Otherwise the ATen modules, as the reference.
   torch::Tensor forward(const torch::Tensor& actors);
 
   // On by default; SimplModel ties it to FusionPath::kFused.
   void set_inference_kernels(bool enabled) { use_kernels_ = enabled; }
   bool kernels_applicable(const torch::Tensor& actors) const;
+  // Under autograd (a gradient needed), with the kernels enabled: the same maths on the
+  // channels-last training kernels (layers/conv1d_train.h), where every block takes them.
+  bool train_kernels_applicable(const torch::Tensor& actors) const;
 
   torch::nn::ModuleList groups{nullptr};   // groups.<s> = Sequential(Res1d, Res1d)
   torch::nn::ModuleList lateral{nullptr};  // lateral.<s> = Conv1dBlock(C_s -> hidden)
@@ -46,6 +50,7 @@ class ActorNetImpl : public torch::nn::Module {
   bool use_kernels_ = true;
 
   torch::Tensor forward_kernels(const torch::Tensor& actors);
+  torch::Tensor forward_train_kernels(const torch::Tensor& actors);
 };
 TORCH_MODULE(ActorNet);
 
