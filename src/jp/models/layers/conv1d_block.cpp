@@ -120,11 +120,17 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
   const int64_t out_length = kernels::conv3_out_length(length, stride);
   const auto w = gemm_weight(conv);                // [O, C k]
   const kernels::PackedB* packed = packs.find(w);  // null: at::linear (narrow or changed weight)
-  if (k == 1) {
+  return packed_linear(conv_rows(x, k, stride), w, {}, packed)
+      .view({batch, out_length, out_channels});
+}
+
+torch::Tensor conv_rows(const torch::Tensor& x, int64_t kernel, int64_t stride) {
+  const int64_t batch = x.size(0), length = x.size(1), channels = x.size(2);
+  const int64_t out_length = kernels::conv3_out_length(length, stride);
+  if (kernel == 1) {
     // Rows stride * t of x; a strided view (no copy) when the stride divides the length.
-    auto rows = stride == 1 ? x.view({batch * length, channels})
-                            : x.slice(1, 0, length, stride).reshape({batch * out_length, channels});
-    return packed_linear(rows, w, {}, packed).view({batch, out_length, out_channels});
+    return stride == 1 ? x.view({batch * length, channels})
+                       : x.slice(1, 0, length, stride).reshape({batch * out_length, channels});
   }
   auto col = at::empty({batch * out_length, 3 * channels}, x.options());
   const float* xp = x.data_ptr<float>();
@@ -133,7 +139,7 @@ torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
     kernels::conv3_im2col(xp + begin * length * channels, cp + begin * out_length * 3 * channels,
                           end - begin, length, channels, stride);
   });
-  return packed_linear(col, w, {}, packed).view({batch, out_length, out_channels});
+  return col;
 }
 
 torch::Tensor group_norm(torch::Tensor x, const torch::nn::GroupNormImpl& norm,

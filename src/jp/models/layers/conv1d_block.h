@@ -78,6 +78,10 @@ bool applicable(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImp
 torch::Tensor conv1d(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,
                      const WeightPacks& packs);
 
+// The rows of conv(x)'s GEMM for x [B, L, C] contiguous: the im2col rows [B L', 3 C] (kernel 3),
+// or the rows of x at the stride [B L', C] (kernel 1; a strided view where the stride divides L).
+torch::Tensor conv_rows(const torch::Tensor& x, int64_t kernel, int64_t stride);
+
 // act(norm(x) + residual) in place on x: [B, L, C] contiguous; residual undefined or x's shape.
 // With last_step_only the statistics still use all of x, but only the last step is computed and
 // returned as a new [B, C] tensor.

@@ -22,7 +22,7 @@ using torch::autograd::variable_list;
 
 // Samples per chunk of the per-sample kernels; rows per chunk of the GEMMs; rows of x summed per
 // block of a weight gradient, in order (the sums do not depend on the thread count).
-constexpr int64_t kSampleGrain = 2;
+constexpr int64_t kSampleGrain = 4;
 constexpr int64_t kRowGrain = 96;
 constexpr int64_t kSumBlock = 256;
 
@@ -37,25 +37,6 @@ void gemm_rows(const float* a, int64_t m, const kernels::PackedB& packed, float*
   });
 }
 
-// The GEMM rows of the convolution: im2col rows [B L', 3 C] (kernel 3), or the rows of x at the
-// stride (kernel 1), [B L', C].
-torch::Tensor conv_rows(const torch::Tensor& x, int64_t kernel, int64_t stride) {
-  const int64_t batch = x.size(0), length = x.size(1), channels = x.size(2);
-  const int64_t out_length = kernels::conv3_out_length(length, stride);
-  if (kernel == 1) {
-    if (stride == 1) return x.view({batch * length, channels});
-    return x.slice(1, 0, length, stride).reshape({batch * out_length, channels}).contiguous();
-  }
-  auto col = at::empty({batch * out_length, 3 * channels}, x.options());
-  const float* xp = x.data_ptr<float>();
-  float* cp = col.data_ptr<float>();
-  parallel_chunks(0, batch, kSampleGrain, [&](int64_t begin, int64_t end) {
-    kernels::conv3_im2col(xp + begin * length * channels, cp + begin * out_length * 3 * channels,
-                          end - begin, length, channels, stride);
-  });
-  return col;
-}
-
 class ConvNormFunction : public torch::autograd::Function<ConvNormFunction> {
  public:
   // x [B, L, C], weight [O, C, k], gamma / beta [O], residual [B, L', O] or empty.
@@ -67,7 +48,7 @@ class ConvNormFunction : public torch::autograd::Function<ConvNormFunction> {
     const int64_t out_length = kernels::conv3_out_length(length, stride);
     const int64_t k = weight.size(1) * kernel;
     const auto w = weight.reshape({out_channels, k});
-    const auto rows = conv_rows(x, kernel, stride);
+    const auto rows = conv_rows(x, kernel, stride).contiguous();
     const auto packed = kernels::pack_linear_weight(w.data_ptr<float>(), out_channels, k, k);
     auto h = at::empty({batch, out_length, out_channels}, x.options());
     gemm_rows(rows.data_ptr<float>(), batch * out_length, packed, h.data_ptr<float>());
@@ -165,7 +146,7 @@ class ConvNormFunction : public torch::autograd::Function<ConvNormFunction> {
     if (ctx->needs_input_grad(1)) {
       // d_W [O, k] = d_h^T rows: each thread its own rows of d_W, summed over the M rows in
       // blocks of kSumBlock, in order.
-      const auto rows = conv_rows(x, kernel, stride);
+      const auto rows = conv_rows(x, kernel, stride).contiguous();
       torch::Tensor dw2;
       if (k % 16 == 0) {
         dw2 = at::zeros({out_channels, k}, h.options());
