@@ -238,6 +238,12 @@ TEST(ActorNetTrainKernelsTest, ConvNormRefusesWhatItDoesNotTake) {
   EXPECT_FALSE(channels_last::train_kernels_take(*narrow, *norm24));  // 24 output channels
   EXPECT_FALSE(channels_last::train_kernels_take(*wide, *norm32));
   EXPECT_FALSE(channels_last::train_kernels_take(*fine, *groups2));
+  // Beyond the packed kernels' 1024: 1040 output channels, or 344 x 3 GEMM columns.
+  torch::nn::Conv1d many(torch::nn::Conv1dOptions(16, 1040, 3).padding(1).bias(false));
+  torch::nn::Conv1d deep(torch::nn::Conv1dOptions(344, 32, 3).padding(1).bias(false));
+  torch::nn::GroupNorm norm1040(torch::nn::GroupNormOptions(1, 1040));
+  EXPECT_FALSE(channels_last::train_kernels_take(*many, *norm1040));
+  EXPECT_FALSE(channels_last::train_kernels_take(*deep, *norm32));
   ASSERT_TRUE(channels_last::train_kernels_take(*fine, *norm32));
   // Inputs of the wrong layout are an error, not wrong numbers.
   EXPECT_THROW(channels_last::conv_norm_train(torch::randn({2, 16, 8}).transpose(1, 2), *fine,

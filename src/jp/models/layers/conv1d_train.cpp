@@ -174,9 +174,12 @@ class ConvNormFunction : public torch::autograd::Function<ConvNormFunction> {
 }  // namespace
 
 bool train_kernels_take(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm) {
-  return kernel_geometry(conv, norm) && conv.weight.dim() == 3 && conv.weight.size(0) % 16 == 0 &&
-         conv.weight.is_contiguous() && cpu_float(conv.weight) && cpu_float(norm.weight) &&
-         cpu_float(norm.bias);
+  // The packed kernels take N and K up to 1024 (sft_kernels.h): O, and C_in k.
+  constexpr int64_t kMaxDim = 1024;
+  const auto& w = conv.weight;
+  return kernel_geometry(conv, norm) && w.dim() == 3 && w.size(0) % 16 == 0 &&
+         w.size(0) <= kMaxDim && w.size(1) * w.size(2) <= kMaxDim && w.is_contiguous() &&
+         cpu_float(w) && cpu_float(norm.weight) && cpu_float(norm.bias);
 }
 
 torch::Tensor conv_norm_train(const torch::Tensor& x, const torch::nn::Conv1dImpl& conv,

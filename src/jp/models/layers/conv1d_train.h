@@ -15,8 +15,9 @@
 namespace jp::models::channels_last {
 
 // True when conv (kernel 1 with padding 0, or kernel 3 with padding 1; stride any; no bias,
-// dilation 1, one group, zero padding, a multiple of 16 output channels) and the one-group affine
-// GroupNorm after it can train on conv_norm_train: CPU float32 parameters, the weight contiguous.
+// dilation 1, one group, zero padding, a multiple of 16 output channels, at most 1024 of them and
+// C_in k <= 1024) and the one-group affine GroupNorm after it can train on conv_norm_train: CPU
+// float32 parameters, the weight contiguous.
 bool train_kernels_take(const torch::nn::Conv1dImpl& conv, const torch::nn::GroupNormImpl& norm);
 
 // y = act(norm(conv(x)) + residual) for x [B, L, C_in] contiguous -> [B, L', C_out] channels
