@@ -99,11 +99,11 @@ void step(torch::optim::Adam& adam, jp::models::FusionPath path) {
 // Runs optimisation steps of the full SIMPL with the SFT layers on `path` over one random scene
 // and reports the time split forward (with the loss) / backward / Adam, ms per step.
 void run_train_steps(benchmark::State& state, jp::models::FusionPath path, int64_t na, int64_t nl,
-                     int threads = 1, bool aten_actor_net = false) {
+                     int threads = 1, bool actor_train_kernels = false) {
   jp::models::set_num_threads(threads);
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
-  if (aten_actor_net) model->actor_net->set_inference_kernels(false);
+  model->actor_net->set_train_kernels(actor_train_kernels);
   model->train();
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
@@ -220,8 +220,8 @@ BENCHMARK(BM_TrainFromCache)
 // BM_TrainStepPath/<path>/<N_a>/<N_l>/<threads>: the same step with the SFT layers on path 0
 // (reference: the reference's own [N, N, 3D] maths, in process, and torch's Adam::step), 1
 // (factorized: the same maths as ATen ops under autograd) or 2 (fused: the pair chain as one
-// autograd function, the trainer's default), or 3 (fused with ActorNet on its ATen modules: the
-// fused path before ActorNet's training kernels, layers/conv1d_train.h), at 1 or 2 threads, and
+// autograd function, the trainer's default), or 3 (fused with ActorNet on its training kernels,
+// layers/conv1d_train.h, off by default: ActorNetImpl::set_train_kernels), at 1 or 2 threads, and
 // BM_ForwardFused: the
 // eval-mode fused inference forward of the same scene, for the ratios of the training issue
 // (training step / reference step, training step / inference forward).
@@ -232,7 +232,7 @@ jp::models::FusionPath path_of(int64_t arg) {
 }
 
 std::string path_label(int64_t arg) {
-  return arg == 3 ? "fused, ActorNet on ATen" : jp::models::to_string(path_of(arg));
+  return arg == 3 ? "fused, ActorNet training kernels" : jp::models::to_string(path_of(arg));
 }
 
 void BM_TrainStepPath(benchmark::State& state) {
@@ -257,8 +257,8 @@ BENCHMARK(BM_TrainStepPath)
 // one full batch of the four curve scenes (08a8b0c9, 0a0a2bb7, 194e339a, 24520ce8; 15-20 actors
 // and 58-75 lanes each), eval mode (no dropout), SIMPL loss, backward, Adam, with the SFT layers
 // on path 0 (reference, in process, torch's Adam::step), 1 (factorized), 2 (fused, the
-// trainer's default) or 3 (fused, ActorNet on ATen), at 1 or 2 threads. Counter python_ms: the
-// median `seconds` of the reference's own Python step on that batch
+// trainer's default) or 3 (fused, ActorNet on its training kernels), at 1 or 2 threads. Counter
+// python_ms: the median `seconds` of the reference's own Python step on that batch
 // (golden/training/reference_curve_4dev.jsonl, another run on this machine class). BM_ForwardReal:
 // the fused inference forward of the same batch.
 struct RealBatch {
@@ -325,7 +325,7 @@ void BM_TrainStepReal(benchmark::State& state) {
   jp::models::set_num_threads(static_cast<int>(state.range(1)));
   torch::manual_seed(0);
   jp::models::SimplModel model(jp::models::SimplOptions{}.fusion_path(path));
-  if (state.range(0) == 3) model->actor_net->set_inference_kernels(false);
+  model->actor_net->set_train_kernels(state.range(0) == 3);
   model->eval();  // no dropout: the steps are deterministic
   model->to(jp::bench::device());
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(1e-3));
@@ -403,6 +403,7 @@ void BM_ActorNetTrain(benchmark::State& state) {
   torch::manual_seed(0);
   jp::models::ActorNet net(jp::models::ActorNetOptions{});
   net->set_inference_kernels(state.range(0) == 1);
+  net->set_train_kernels(state.range(0) == 1);
   const auto x = torch::randn({state.range(1), 14, 48});
   const auto weights = torch::linspace(-1, 2, 128);
   if (state.range(0) == 1 && !net->train_kernels_applicable(x)) {

@@ -276,6 +276,7 @@ TEST(ActorNetTrainKernelsTest, GradientsEqualTheAtenPath) {
            {14, 128, 4, 48}, {6, 32, 3, 60}, {3, 32, 1, 5}}) {
     ActorNet net(ActorNetOptions().in_channels(channels).hidden_size(hidden).n_fpn_scale(scales));
     perturb(*net, 8);
+    net->set_train_kernels(true);
     for (int64_t batch : {1, 3, 17}) {
       SCOPED_TRACE(std::to_string(channels) + "/" + std::to_string(hidden) + "/" +
                    std::to_string(scales) + " L" + std::to_string(length) + " B" +
@@ -300,9 +301,27 @@ TEST(ActorNetTrainKernelsTest, GradientsEqualTheAtenPath) {
   }
 }
 
+TEST(ActorNetTrainKernelsTest, OffByDefault) {
+  ActorNet net(ActorNetOptions{});
+  perturb(*net, 11);
+  auto x = torch::randn({5, 14, 48});
+  ASSERT_TRUE(net->train_kernels_applicable(x));
+  const auto [by_default, default_grads] = output_and_grads(net, x);
+  net->set_inference_kernels(false);  // the ATen modules
+  const auto [aten, aten_grads] = output_and_grads(net, x);
+  EXPECT_TRUE(torch::equal(by_default, aten));
+  for (const auto& [name, g] : aten_grads) EXPECT_TRUE(torch::equal(default_grads.at(name), g));
+  net->set_inference_kernels(true);
+  net->set_train_kernels(true);
+  const auto [ours, grads] = output_and_grads(net, x);
+  EXPECT_FALSE(torch::equal(ours, aten));  // another path: other rounding
+  EXPECT_LT(relative_error(ours, aten), 1e-6);
+}
+
 TEST(ActorNetTrainKernelsTest, InputGradientsAndFrozenBlocks) {
   ActorNet net(ActorNetOptions{});
   perturb(*net, 9);
+  net->set_train_kernels(true);
   // Only the output block trains: the frozen blocks run without gradients, the rest with.
   for (auto& item : net->named_parameters()) {
     item.value().requires_grad_(item.key().rfind("output.", 0) == 0);
@@ -336,6 +355,7 @@ TEST(ActorNetTrainKernelsTest, InputGradientsAndFrozenBlocks) {
 TEST(ActorNetTrainKernelsTest, GradientsDoNotDependOnTheThreadCount) {
   ActorNet net(ActorNetOptions{});
   perturb(*net, 10);
+  net->set_train_kernels(true);
   auto x = torch::randn({13, 14, 48});
   const int before = at::get_num_threads();
   at::set_num_threads(1);

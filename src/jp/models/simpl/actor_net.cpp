@@ -38,7 +38,9 @@ torch::Tensor ActorNetImpl::forward(const torch::Tensor& actors) {
            "ActorNet: actors must be [N_a, ", options_.in_channels(), ", L], got ",
            actors.sizes());
   if (use_kernels_ && kernels_applicable(actors)) return forward_kernels(actors);
-  if (use_kernels_ && train_kernels_applicable(actors)) return forward_train_kernels(actors);
+  if (use_kernels_ && use_train_kernels_ && train_kernels_applicable(actors)) {
+    return forward_train_kernels(actors);
+  }
   std::vector<torch::Tensor> scales;
   auto out = actors;
   for (auto& group : blocks_) {
