@@ -375,10 +375,11 @@ void BM_ForwardReal(benchmark::State& state) {
 }
 BENCHMARK(BM_ForwardReal)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// BM_AdamStep/<impl>: the optimizer step alone over the full SIMPL's 2.65 M parameters with random
-// gradients: impl 0 torch::optim::Adam::step(), 1 train::adam_step (one pass per parameter).
+// BM_AdamStep/<impl>/<threads>: the optimizer step alone over the full SIMPL's 2.65 M parameters
+// with random gradients: impl 0 torch::optim::Adam::step(), 1 train::adam_step (one pass over all
+// parameters' elements, split over the threads as one range).
 void BM_AdamStep(benchmark::State& state) {
-  jp::models::set_num_threads(1);
+  jp::models::set_num_threads(static_cast<int>(state.range(1)));
   torch::manual_seed(0);
   jp::models::SimplModel model;
   for (auto& p : model->parameters()) p.mutable_grad() = torch::randn_like(p);
@@ -390,9 +391,15 @@ void BM_AdamStep(benchmark::State& state) {
       jp::train::adam_step(adam);
     }
   }
+  jp::models::set_num_threads(1);
   state.SetLabel(state.range(0) == 0 ? "torch Adam::step" : "train::adam_step");
 }
-BENCHMARK(BM_AdamStep)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_AdamStep)
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({1, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // BM_ActorNetTrain/<impl>/<N_a>/<threads>: the full ActorNet's forward and backward (a weighted
 // sum of squares of its output as the loss, every parameter's gradient) for N_a actors of 48

@@ -8,6 +8,8 @@
 
 #include <vector>
 
+#include "jp/models/threads.h"
+
 namespace jp::train {
 namespace {
 
@@ -100,6 +102,40 @@ TEST(AdamStep, StartsFromNoStateAndKeepsTheStateAdamExports) {
   b.step();
   for (size_t i = 0; i < ours.size(); ++i) {
     EXPECT_LT(max_diff(ours[i].detach(), theirs[i].detach()), 1e-6) << i;
+  }
+}
+
+// The elements of all parameters are split over the threads as one range: with many parameters
+// of odd sizes the chunks start and end inside parameters. Every element must be updated once,
+// the same at one and two threads, and as Adam::step() updates it.
+TEST(AdamStep, AllParametersAsOneRangeAtOneAndTwoThreads) {
+  const auto make = [] {
+    torch::manual_seed(7);
+    std::vector<torch::Tensor> params;
+    for (int i = 0; i < 60; ++i) {
+      params.push_back(torch::randn({1 + (i * 977) % 9001}).requires_grad_(true));
+    }
+    params.push_back(torch::randn({300, 257}).requires_grad_(true));
+    return params;
+  };
+  auto one = make(), two = make(), theirs = make();
+  const auto options = torch::optim::AdamOptions(1e-3).weight_decay(0.01);
+  torch::optim::Adam a(one, options), b(two, options), c(theirs, options);
+  for (int step = 0; step < 3; ++step) {
+    for (auto* params : {&one, &two, &theirs}) {
+      torch::manual_seed(200 + step);
+      for (auto& p : *params) p.mutable_grad() = torch::randn_like(p);
+    }
+    jp::models::set_num_threads(1);
+    adam_step(a);
+    jp::models::set_num_threads(2);
+    adam_step(b);
+    jp::models::set_num_threads(1);
+    c.step();
+  }
+  for (size_t i = 0; i < one.size(); ++i) {
+    EXPECT_TRUE(torch::equal(one[i].detach(), two[i].detach())) << i;
+    EXPECT_LT(max_diff(one[i].detach(), theirs[i].detach()), 1e-6) << i;
   }
 }
 

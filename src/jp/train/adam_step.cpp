@@ -3,9 +3,11 @@
 #include <torch/autograd.h>
 #include <torch/csrc/autograd/variable.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <type_traits>
+#include <vector>
 
 #include "jp/models/parallel.h"
 #include "jp/train/optimizer_state.h"
@@ -52,6 +54,19 @@ void adam_step(torch::optim::Adam& optimizer) {
   torch::NoGradGuard no_grad;
   using Map = std::remove_reference_t<decltype(optimizer.state())>;
   auto& states = optimizer.state();
+  // First every parameter's state and constants, then one pass over all their elements together:
+  // SIMPL's 240 parameters are mostly under 20,000 floats, too small to split one by one, so the
+  // elements of all of them are split over torch's threads as one range. Each element's update
+  // is the same whichever thread runs it: the result does not depend on the thread count.
+  struct Job {
+    float *p, *m, *v;
+    const float* g;
+    int64_t begin, n;  // the parameter's elements in the joint range
+    float b1, one_b1, b2, one_b2, wd, sqrt_c2, eps, neg_step;
+  };
+  std::vector<Job> jobs;
+  std::vector<torch::Tensor> touched;
+  int64_t total = 0;
   for (auto& group : optimizer.param_groups()) {
     const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
     for (auto& p : group.params()) {
@@ -74,27 +89,40 @@ void adam_step(torch::optim::Adam& optimizer) {
       // Adam::step() in single precision, operation by operation:
       //   grad += wd * p; m = m * b1 + (1 - b1) grad; v = v * b2 + (1 - b2) grad^2;
       //   p += -(lr / c1) * m / (sqrt(v) / sqrt(c2) + eps).
-      const float b1 = static_cast<float>(beta1), b2 = static_cast<float>(beta2);
-      const float one_b1 = static_cast<float>(1 - beta1), one_b2 = static_cast<float>(1 - beta2);
-      const float wd = static_cast<float>(o.weight_decay());
-      const float sqrt_c2 = static_cast<float>(std::sqrt(correction2));
-      const float eps = static_cast<float>(o.eps());
-      const float neg_step = static_cast<float>(-(o.lr() / correction1));
-      float* pp = p.data_ptr<float>();
-      const float* gp = p.grad().data_ptr<float>();
-      float* mp = state.exp_avg().data_ptr<float>();
-      float* vp = state.exp_avg_sq().data_ptr<float>();
-      jp::models::parallel_chunks(0, p.numel(), 1 << 16, [&](int64_t begin, int64_t end) {
-        update(pp + begin, gp + begin, mp + begin, vp + begin, end - begin, b1, one_b1, b2, one_b2,
-               wd, sqrt_c2, eps, neg_step);
-      });
-      // In-place changes through data pointers: bump the version counters, which packed
-      // weights (layers/packed_linear.h) check.
-      torch::autograd::impl::bump_version(p);
-      torch::autograd::impl::bump_version(state.exp_avg());
-      torch::autograd::impl::bump_version(state.exp_avg_sq());
+      Job job;
+      job.p = p.data_ptr<float>();
+      job.g = p.grad().data_ptr<float>();
+      job.m = state.exp_avg().data_ptr<float>();
+      job.v = state.exp_avg_sq().data_ptr<float>();
+      job.begin = total;
+      job.n = p.numel();
+      job.b1 = static_cast<float>(beta1);
+      job.b2 = static_cast<float>(beta2);
+      job.one_b1 = static_cast<float>(1 - beta1);
+      job.one_b2 = static_cast<float>(1 - beta2);
+      job.wd = static_cast<float>(o.weight_decay());
+      job.sqrt_c2 = static_cast<float>(std::sqrt(correction2));
+      job.eps = static_cast<float>(o.eps());
+      job.neg_step = static_cast<float>(-(o.lr() / correction1));
+      total += job.n;
+      jobs.push_back(job);
+      touched.insert(touched.end(), {p, state.exp_avg(), state.exp_avg_sq()});
     }
   }
+  jp::models::parallel_chunks(0, total, 1 << 14, [&](int64_t begin, int64_t end) {
+    // The first job that ends after `begin`, then each job's part of [begin, end).
+    auto job = std::upper_bound(jobs.begin(), jobs.end(), begin,
+                                [](int64_t e, const Job& j) { return e < j.begin + j.n; });
+    for (; job != jobs.end() && job->begin < end; ++job) {
+      const int64_t from = std::max(begin, job->begin) - job->begin;
+      const int64_t to = std::min(end, job->begin + job->n) - job->begin;
+      update(job->p + from, job->g + from, job->m + from, job->v + from, to - from, job->b1,
+             job->one_b1, job->b2, job->one_b2, job->wd, job->sqrt_c2, job->eps, job->neg_step);
+    }
+  });
+  // In-place changes through data pointers: bump the version counters, which packed weights
+  // (layers/packed_linear.h) check.
+  for (auto& t : touched) torch::autograd::impl::bump_version(t);
 }
 
 }  // namespace jp::train
