@@ -4,7 +4,8 @@
 // case after it. This binary deliberately sets the thread counts without jp::models (which would
 // prime at once). Counter: GFLOP/s. `BM_PackedGemm/<isa>/...` runs the same shapes through the
 // fused SFT path's own GEMM kernel (jp::models::kernels::gemm, B packed once) for each ISA this
-// CPU supports, after the primed cases.
+// CPU supports (avx512-bf16: the bfloat16 products, KernelIsa::kAvx512Bf16), after the primed
+// cases.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -78,7 +79,8 @@ int main(int argc, char** argv) {
     }
   }
   using jp::models::kernels::KernelIsa;
-  for (KernelIsa isa : {KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
+  for (KernelIsa isa :
+       {KernelIsa::kAvx512Bf16, KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
     if (!jp::models::kernels::isa_supported(isa)) continue;
     for (const auto& [m, k, n] : kShapes) {
       const std::string name = std::string("BM_PackedGemm/") +

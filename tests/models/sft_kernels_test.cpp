@@ -2,13 +2,15 @@
 // against bmm + softmax + bmm, sender counts rising and falling between calls so that the
 // per-thread weight buffer grows; the packed GEMM and the fused memory + edge-update tile against
 // linear / layer_norm / relu, for every instruction set this CPU supports.
+#include "jp/models/layers/sft_kernels.h"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cstring>
 #include <string>
 #include <vector>
 
-#include "jp/models/layers/sft_kernels.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -85,8 +87,8 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
   };
   // D = 128 (the SFT), ActorNet's convolution shapes (3 C x O), a remainder panel of 16 columns
   // after panels of 32 (48, 80), odd K, and the largest supported sizes.
-  const std::vector<Shape> shapes = {{128, 128}, {42, 32},  {384, 128}, {16, 16},
-                                     {100, 48},  {7, 80},   {768, 256}, {1024, 1024}};
+  const std::vector<Shape> shapes = {{128, 128}, {42, 32}, {384, 128}, {16, 16},
+                                     {100, 48},  {7, 80},  {768, 256}, {1024, 1024}};
   for (KernelIsa isa : supported_isas()) {
     for (const auto& [k, n] : shapes) {
       for (int64_t m : {0, 1, 5, 6, 12, 13, 37, 389}) {
@@ -123,6 +125,61 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
   }
 }
 
+// The bfloat16 GEMM computes the products of A and B rounded to bfloat16 (round to nearest even,
+// as torch's .to(kBFloat16)), summed in fp32: against the double-precision product of the rounded
+// inputs it is as close as an fp32 sum; against the unrounded fp32 product it is bfloat16-close.
+TEST(SftKernelsTest, Bf16GemmIsTheProductOfTheRoundedInputs) {
+  if (!kernels::isa_supported(KernelIsa::kAvx512Bf16)) {
+    GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  }
+  EXPECT_NE(kernels::best_isa(), KernelIsa::kAvx512Bf16);  // asked for, never the default
+  torch::manual_seed(12);
+  struct Shape {
+    int64_t k, n;
+  };
+  const std::vector<Shape> shapes = {{128, 128}, {42, 32}, {384, 128}, {16, 16},
+                                     {100, 48},  {7, 80},  {33, 64},   {1024, 1024}};
+  for (const auto& [k, n] : shapes) {
+    for (int64_t m : {1, 5, 12, 13, 37, 389}) {
+      SCOPED_TRACE("M " + std::to_string(m) + " K " + std::to_string(k) + " N " +
+                   std::to_string(n));
+      auto wide = torch::randn({n, k + 5});
+      auto w = wide.narrow(1, 3, k);
+      auto a = torch::randn({m, k});
+      const auto packed = kernels::pack_linear_weight(wide.data_ptr<float>() + 3, n, k, k + 5,
+                                                      KernelIsa::kAvx512Bf16);
+      EXPECT_EQ(packed.isa, KernelIsa::kAvx512Bf16);
+      EXPECT_EQ(static_cast<int64_t>(packed.data.size()), (k + 1) / 2 * n);
+      auto b_rows = w.t().contiguous();
+      const auto from_rows =
+          kernels::pack_matrix(b_rows.data_ptr<float>(), k, n, n, KernelIsa::kAvx512Bf16);
+      EXPECT_TRUE(std::memcmp(from_rows.data.data(), packed.data.data(),
+                              packed.data.size() * sizeof(float)) == 0);
+      auto bias = torch::randn({n});
+      auto c = torch::full({m, n}, 7.f);
+      kernels::gemm(a.data_ptr<float>(), m, packed, c.data_ptr<float>(), bias.data_ptr<float>());
+      const auto rounded = [](const torch::Tensor& t) {
+        return t.to(torch::kBFloat16).to(torch::kDouble);
+      };
+      const auto exact = at::linear(rounded(a), rounded(w)) + bias.to(torch::kDouble);
+      const auto magnitude = at::linear(rounded(a).abs(), rounded(w).abs());
+      // fp32 accumulation: within a few float ulps of the sum of magnitudes.
+      EXPECT_LT(((c.to(torch::kDouble) - exact).abs() / (magnitude + 1)).max().item<double>(),
+                2e-6 * std::sqrt(double(k)));
+      // Against the fp32 inputs: bfloat16's 2^-9 relative rounding of each factor.
+      const auto fp32 =
+          at::linear(a.to(torch::kDouble), w.to(torch::kDouble)) + bias.to(torch::kDouble);
+      EXPECT_LT(((c.to(torch::kDouble) - fp32).abs() / (magnitude + 1)).max().item<double>(),
+                2 * std::ldexp(1.0, -8));
+    }
+  }
+  // Inference only: the training GEMM refuses it.
+  std::vector<float> x(16 * 16, 1.f), y(16 * 16, 0.f);
+  EXPECT_THROW(kernels::gemm_tn_acc(x.data(), 16, x.data(), 16, y.data(), 16, 16, 16,
+                                    KernelIsa::kAvx512Bf16),
+               std::exception);
+}
+
 TEST(SftKernelsTest, TransposedGemmAccumulatesATransposeBForEveryIsaAndShape) {
   torch::manual_seed(4);
   // M: D = 128 and remainders of every block size (8 / 6 / 4 rows, then 4, 2, 1); N: panels of 32
@@ -142,10 +199,9 @@ TEST(SftKernelsTest, TransposedGemmAccumulatesATransposeBForEveryIsaAndShape) {
           auto c = c0.clone();
           kernels::gemm_tn_acc(a_wide.data_ptr<float>(), m + 3, b_wide.data_ptr<float>() + 16,
                                n + 16, c.data_ptr<float>(), m, n, k, isa);
-          auto expected = c0.to(torch::kDouble) + at::mm(a.t().to(torch::kDouble),
-                                                         b.to(torch::kDouble));
-          EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected),
-                    2e-5 * std::sqrt(double(k + 1)));
+          auto expected =
+              c0.to(torch::kDouble) + at::mm(a.t().to(torch::kDouble), b.to(torch::kDouble));
+          EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected), 2e-5 * std::sqrt(double(k + 1)));
         }
       }
     }
@@ -184,8 +240,8 @@ TileReference reference_tile(const torch::Tensor& edge, const torch::Tensor& w_e
   auto out = d(edge).clone();
   if (edge_pairs > 0) {
     auto e = out.narrow(0, 0, edge_pairs);
-    auto g = at::layer_norm(at::linear(mem.narrow(0, 0, edge_pairs), d(w_pe), d(bias)), {de},
-                            d(gg), d(gb), 1e-5)
+    auto g = at::layer_norm(at::linear(mem.narrow(0, 0, edge_pairs), d(w_pe), d(bias)), {de}, d(gg),
+                            d(gb), 1e-5)
                  .relu();
     e.copy_(at::layer_norm(e + g, {de}, d(eg), d(eb), 1e-5));
   }
@@ -259,8 +315,7 @@ TEST(SftKernelsTest, MemoryEdgeTileRejectsMismatchedPackings) {
   if (!kernels::isa_supported(KernelIsa::kAvx2)) GTEST_SKIP() << "needs two instruction sets";
   auto w = torch::randn({32, 32});
   const auto pm = kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kAvx2);
-  const auto pe =
-      kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kGeneric);
+  const auto pe = kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kGeneric);
   auto e = torch::randn({4, 32}), mem = torch::empty({4, 32}), v = torch::randn({4, 32});
   kernels::MemoryEdgeTile t;
   t.edge = e.data_ptr<float>();

@@ -2,7 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "jp/core/check.h"
 #include "jp/models/layers/vec8.h"
@@ -263,9 +268,10 @@ JP_INLINE void vstore(float* p, V v) {
 // AVX2 tile, inlined into that loop, ran at half its GEMM speed (53 against 106 GFLOP/s: its
 // sixteen registers did not survive the surrounding code), so AVX2 and generic run each GEMM over
 // the whole tile and the epilogues after it.
-template <class V, int MR, int NV, bool Fused>
+template <class V, int MR, int NV, bool Fused, bool Bf16 = false>
 struct Tile {
   static constexpr bool kFused = Fused;
+  static constexpr bool kBf16 = Bf16;
   using Vector = V;
   static constexpr int kRows = MR;
   static constexpr int kVecs = NV;
@@ -273,6 +279,10 @@ struct Tile {
   static constexpr int kPanel = NV * kVecLanes<V>;
 };
 using TileAvx512 = Tile<Vec16, 12, 2, true>;
+// The same tile and epilogues with bfloat16 products (KernelIsa::kAvx512Bf16): A and B rounded to
+// bfloat16 (round to nearest even), each pair of products added into fp32 accumulators by one
+// vdpbf16ps, twice the multiply-adds per instruction of the fp32 FMA.
+using TileAvx512Bf16 = Tile<Vec16, 12, 2, true, true>;
 using TileAvx2 = Tile<Vec, 6, 2, false>;
 using TileGeneric = Tile<Vec, 4, 1, false>;
 static_assert(TileAvx2::kRows <= TileAvx512::kRows && TileGeneric::kRows <= TileAvx512::kRows);
@@ -280,6 +290,7 @@ static_assert(TileAvx2::kRows <= TileAvx512::kRows && TileGeneric::kRows <= Tile
 int64_t panel_width(KernelIsa isa) {
   switch (isa) {
     case KernelIsa::kAvx512:
+    case KernelIsa::kAvx512Bf16:
       return TileAvx512::kPanel;
     case KernelIsa::kAvx2:
       return TileAvx2::kPanel;
@@ -324,9 +335,115 @@ JP_INLINE void micro_tile(const float* a, const float* bp, int64_t k, const floa
   }
 }
 
+// fp32 -> bfloat16, round to nearest even (NaN stays NaN): the rounding of vcvtne2ps2bf16.
+uint16_t to_bf16(float x) {
+  uint32_t u;
+  __builtin_memcpy(&u, &x, sizeof u);
+  if ((u & 0x7fffffffu) > 0x7f800000u) return static_cast<uint16_t>((u >> 16) | 0x40u);
+  u += 0x7fffu + ((u >> 16) & 1u);
+  return static_cast<uint16_t>(u >> 16);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define JP_TARGET_AVX512_BF16 __attribute__((target("arch=x86-64-v4,avx512bf16")))
+#define JP_HAVE_BF16_VARIANT 1
+#endif
+
+#ifdef JP_HAVE_BF16_VARIANT
+// c[MR, NV * 16] = a2[MR, K2] bp[K2, NV * 16] in bfloat16 pairs: a2 holds each row's (a[2i],
+// a[2i+1]) as one 32-bit word (rows k2 words apart), bp one panel of pairs (B[2i][j], B[2i+1][j]),
+// NV * 16 words per pair row. The accumulators start from bias (fp32) when not null.
+template <int MR, int NV>
+JP_TARGET_AVX512_BF16 JP_INLINE void micro_tile_bf16(const uint32_t* a2, const uint32_t* bp,
+                                                     int64_t k2, const float* bias, float* c,
+                                                     int64_t ldc) {
+  __m512 acc[MR][NV];
+  __m512 init[NV];
+#pragma GCC unroll 4
+  for (int v = 0; v < NV; ++v) {
+    init[v] = bias != nullptr ? _mm512_loadu_ps(bias + v * 16) : _mm512_setzero_ps();
+  }
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) acc[r][v] = init[v];
+  }
+#pragma GCC unroll 2
+  for (int64_t kk = 0; kk < k2; ++kk) {
+    __m512bh bv[NV];
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) {
+      bv[v] = (__m512bh)_mm512_loadu_si512(bp + kk * (NV * 16) + v * 16);
+    }
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r) {
+      const __m512bh av = (__m512bh)_mm512_set1_epi32(static_cast<int>(a2[r * k2 + kk]));
+#pragma GCC unroll 4
+      for (int v = 0; v < NV; ++v) acc[r][v] = _mm512_dpbf16_ps(acc[r][v], av, bv[v]);
+    }
+  }
+#pragma GCC unroll 16
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int v = 0; v < NV; ++v) _mm512_storeu_ps(c + r * ldc + v * 16, acc[r][v]);
+  }
+}
+
+// The MR rows of a (K floats each) as bfloat16 pairs, K2 = ceil(K / 2) words per row (an odd K's
+// last pair padded with 0).
+template <int MR>
+JP_TARGET_AVX512_BF16 JP_INLINE void rows_to_bf16(const float* a, int64_t k, uint32_t* a2) {
+  const int64_t k2 = (k + 1) / 2;
+  for (int r = 0; r < MR; ++r) {
+    const float* row = a + r * k;
+    uint32_t* out = a2 + r * k2;
+    int64_t i = 0;
+    for (; i + 32 <= k; i += 32) {
+      const __m512bh v = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(row + i + 16), _mm512_loadu_ps(row + i));
+      _mm512_storeu_si512(out + i / 2, (__m512i)v);
+    }
+    for (; i < k; i += 2) {
+      const uint32_t lo = to_bf16(row[i]);
+      const uint32_t hi = i + 1 < k ? to_bf16(row[i + 1]) : 0u;
+      out[i / 2] = lo | (hi << 16);
+    }
+  }
+}
+
+// Not inlined: row_block (compiled for no particular target) calls it; inside, the AVX512-BF16
+// code is inlined. One call computes MR x N outputs (about 0.4 MFLOP at 12 x 128 x 128).
+template <class T>
+JP_TARGET_AVX512_BF16 __attribute__((noinline)) void row_block_bf16(const float* a,
+                                                                    const PackedB& b, float* c,
+                                                                    const float* bias) {
+  constexpr int MR = T::kRows;
+  const int64_t k2 = (b.k + 1) / 2;
+  const int64_t n = b.n;
+  thread_local std::vector<uint32_t> scratch(static_cast<size_t>(MR * (kMaxDim / 2)));
+  uint32_t* a2 = scratch.data();
+  rows_to_bf16<MR>(a, b.k, a2);
+  const auto* bp = reinterpret_cast<const uint32_t*>(b.data.data());
+  int64_t col = 0;
+  for (; col + T::kPanel <= n; col += T::kPanel) {
+    micro_tile_bf16<MR, T::kVecs>(a2, bp + col * k2, k2, bias != nullptr ? bias + col : nullptr,
+                                  c + col, n);
+  }
+  if (col < n) {  // the last panel is one vector wide
+    micro_tile_bf16<MR, 1>(a2, bp + col * k2, k2, bias != nullptr ? bias + col : nullptr, c + col,
+                           n);
+  }
+}
+#endif
+
 // c[MR, N] = a[MR, K] B (+ bias) for one full row block (a: MR rows of K floats).
 template <class T>
 JP_INLINE void row_block(const float* a, const PackedB& b, float* c, const float* bias = nullptr) {
+#ifdef JP_HAVE_BF16_VARIANT
+  if constexpr (T::kBf16) {
+    row_block_bf16<T>(a, b, c, bias);
+    return;
+  }
+#endif
   using V = typename T::Vector;
   const int64_t k = b.k;
   const int64_t n = b.n;
@@ -528,6 +645,15 @@ JP_TARGET_AVX512 void memory_edge_avx512(const MemoryEdgeTile& t) {
 }
 JP_TARGET_AVX2 void memory_edge_avx2(const MemoryEdgeTile& t) { memory_edge_dispatch<TileAvx2>(t); }
 #endif
+#ifdef JP_HAVE_BF16_VARIANT
+JP_TARGET_AVX512_BF16 void gemm_avx512_bf16(const float* a, int64_t m, const PackedB& b,
+                                            const float* bias, float* c) {
+  gemm_impl<TileAvx512Bf16>(a, m, b, bias, c);
+}
+JP_TARGET_AVX512_BF16 void memory_edge_avx512_bf16(const MemoryEdgeTile& t) {
+  memory_edge_dispatch<TileAvx512Bf16>(t);
+}
+#endif
 #ifdef JP_HAVE_ISA_VARIANTS
 // AVX-512: 8 x 32 (16 zmm accumulators); AVX2: 6 x 16 (12 ymm).
 JP_TARGET_AVX512 void gemm_tn_avx512(const float* a, int64_t lda, const float* b, int64_t ldb,
@@ -549,10 +675,52 @@ void gemm_generic(const float* a, int64_t m, const PackedB& b, const float* bias
 }
 void memory_edge_generic(const MemoryEdgeTile& t) { memory_edge_dispatch<TileGeneric>(t); }
 
+// Floats of a packing of B [K, N]: bfloat16 packs hold a pair of rows in each 32-bit word.
+int64_t packed_words(int64_t k, int64_t n, KernelIsa isa) {
+  return (isa == KernelIsa::kAvx512Bf16 ? (k + 1) / 2 : k) * n;
+}
+
 void check_packed(const PackedB& b, const char* what) {
   JP_CHECK(b.k > 0 && b.n > 0 && b.k <= kMaxDim && b.n <= kMaxDim && b.n % 16 == 0 &&
-               static_cast<int64_t>(b.data.size()) == b.k * b.n && isa_supported(b.isa),
+               static_cast<int64_t>(b.data.size()) == packed_words(b.k, b.n, b.isa) &&
+               isa_supported(b.isa),
            what, ": bad packed matrix (K ", b.k, ", N ", b.n, ")");
+}
+
+// B [K, N], element (kk, j) = at(kk, j), into the panels of `isa` (see PackedB).
+template <class At>
+PackedB pack_panels(int64_t k, int64_t n, KernelIsa isa, const At& at) {
+  PackedB b;
+  b.k = k;
+  b.n = n;
+  b.isa = isa;
+  b.data.resize(static_cast<size_t>(packed_words(k, n, isa)));
+  const int64_t panel = panel_width(isa);
+  float* out = b.data.data();
+  if (isa == KernelIsa::kAvx512Bf16) {
+    const int64_t k2 = (k + 1) / 2;
+    for (int64_t col0 = 0; col0 < n; col0 += panel) {
+      const int64_t width = std::min(panel, n - col0);
+      for (int64_t i = 0; i < k2; ++i) {
+        for (int64_t j = 0; j < width; ++j) {
+          const uint32_t lo = to_bf16(at(2 * i, col0 + j));
+          const uint32_t hi = 2 * i + 1 < k ? to_bf16(at(2 * i + 1, col0 + j)) : 0u;
+          const uint32_t word = lo | (hi << 16);
+          std::memcpy(out + i * width + j, &word, sizeof word);
+        }
+      }
+      out += k2 * width;
+    }
+    return b;
+  }
+  for (int64_t col0 = 0; col0 < n; col0 += panel) {
+    const int64_t width = std::min(panel, n - col0);
+    for (int64_t kk = 0; kk < k; ++kk) {
+      for (int64_t j = 0; j < width; ++j) out[kk * width + j] = at(kk, col0 + j);
+    }
+    out += k * width;
+  }
+  return b;
 }
 
 }  // namespace
@@ -641,10 +809,27 @@ KernelIsa best_isa() {
   return isa;
 }
 
-bool isa_supported(KernelIsa isa) { return static_cast<int>(isa) <= static_cast<int>(best_isa()); }
+bool bf16_supported() {
+  static const bool yes = [] {
+#ifdef JP_HAVE_BF16_VARIANT
+    __builtin_cpu_init();
+    return best_isa() == KernelIsa::kAvx512 && __builtin_cpu_supports("avx512bf16");
+#else
+    return false;
+#endif
+  }();
+  return yes;
+}
+
+bool isa_supported(KernelIsa isa) {
+  if (isa == KernelIsa::kAvx512Bf16) return bf16_supported();
+  return static_cast<int>(isa) <= static_cast<int>(best_isa());
+}
 
 const char* isa_name(KernelIsa isa) {
   switch (isa) {
+    case KernelIsa::kAvx512Bf16:
+      return "avx512-bf16";
     case KernelIsa::kAvx512:
       return "avx512";
     case KernelIsa::kAvx2:
@@ -660,6 +845,9 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw, Ke
            "pack_linear_weight: need N % 16 == 0, N and K in [1, 1024], ldw >= K; got N ", n,
            ", K ", k, ", ldw ", ldw);
   JP_CHECK(isa_supported(isa), "pack_linear_weight: ", isa_name(isa), " not supported here");
+  if (isa == KernelIsa::kAvx512Bf16) {
+    return pack_panels(k, n, isa, [&](int64_t kk, int64_t j) { return w[j * ldw + kk]; });
+  }
   PackedB b;
   b.k = k;
   b.n = n;
@@ -690,6 +878,9 @@ PackedB pack_matrix(const float* b, int64_t k, int64_t n, int64_t ldb, KernelIsa
            "pack_matrix: need N % 16 == 0, N and K in [1, 1024], ldb >= N; got N ", n, ", K ", k,
            ", ldb ", ldb);
   JP_CHECK(isa_supported(isa), "pack_matrix: ", isa_name(isa), " not supported here");
+  if (isa == KernelIsa::kAvx512Bf16) {
+    return pack_panels(k, n, isa, [&](int64_t kk, int64_t j) { return b[kk * ldb + j]; });
+  }
   PackedB packed;
   packed.k = k;
   packed.n = n;
@@ -708,6 +899,10 @@ void gemm(const float* a, int64_t m, const PackedB& b, float* c, const float* bi
   check_packed(b, "gemm");
   JP_CHECK(m >= 0, "gemm: negative row count");
   switch (b.isa) {
+#ifdef JP_HAVE_BF16_VARIANT
+    case KernelIsa::kAvx512Bf16:
+      return gemm_avx512_bf16(a, m, b, bias, c);
+#endif
 #ifdef JP_HAVE_ISA_VARIANTS
     case KernelIsa::kAvx512:
       return gemm_avx512(a, m, b, bias, c);
@@ -723,7 +918,8 @@ void gemm_tn_acc(const float* a, int64_t lda, const float* b, int64_t ldb, float
                  int64_t n, int64_t k, KernelIsa isa) {
   JP_CHECK(m >= 0 && k >= 0 && n > 0 && n % 16 == 0 && lda >= m && ldb >= n,
            "gemm_tn_acc: need N % 16 == 0, lda >= M, ldb >= N; got M ", m, ", N ", n, ", K ", k);
-  JP_CHECK(isa_supported(isa), "gemm_tn_acc: ", isa_name(isa), " not supported here");
+  JP_CHECK(isa_supported(isa) && isa != KernelIsa::kAvx512Bf16, "gemm_tn_acc: ", isa_name(isa),
+           " not supported here (fp32 only)");
   switch (isa) {
 #ifdef JP_HAVE_ISA_VARIANTS
     case KernelIsa::kAvx512:
@@ -752,6 +948,10 @@ void memory_edge_rows(const MemoryEdgeTile& t) {
         "memory_edge_rows: the edge weight must be [D_e, D] packed for the same ISA");
   }
   switch (t.w_mem->isa) {
+#ifdef JP_HAVE_BF16_VARIANT
+    case KernelIsa::kAvx512Bf16:
+      return memory_edge_avx512_bf16(t);
+#endif
 #ifdef JP_HAVE_ISA_VARIANTS
     case KernelIsa::kAvx512:
       return memory_edge_avx512(t);

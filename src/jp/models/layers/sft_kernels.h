@@ -11,14 +11,21 @@ namespace jp::models::kernels {
 
 // The instruction set a GEMM kernel below runs with. best_isa() is the widest this CPU (and OS)
 // supports; tests run every supported one. Independent of OpenBLAS's own kernel choice.
-enum class KernelIsa { kGeneric, kAvx2, kAvx512 };
+// kAvx512Bf16 is a precision, not only an instruction set: the AVX-512 kernels with the GEMMs'
+// inputs (A and the packed B) rounded to bfloat16 and their products summed in fp32 by the
+// AVX512-BF16 dot-product instruction, twice the fp32 FMA's multiply-adds per instruction; every
+// epilogue (bias, LayerNorm, attention) stays fp32. Results differ from fp32 by bfloat16's
+// rounding (8 significant bits): never chosen by best_isa(), only asked for (inference only:
+// gemm_tn_acc refuses it). Supported where the CPU has AVX-512 and AVX512-BF16.
+enum class KernelIsa { kGeneric, kAvx2, kAvx512, kAvx512Bf16 };
 KernelIsa best_isa();
 bool isa_supported(KernelIsa isa);
 const char* isa_name(KernelIsa isa);
 
 // The right-hand side of a GEMM, B [K, N] with N % 16 == 0, packed once into the column panels the
 // kernels of one ISA read (panel width 32 for AVX-512, 16 for AVX2, 8 otherwise; K-major within a
-// panel): 64 KiB for a 128 x 128 weight. Inference packs once (layers/packed_linear.h); the
+// panel): 64 KiB for a 128 x 128 weight. kAvx512Bf16: panels of 32, each float-sized word holding
+// the bfloat16 pair (B[2i][j], B[2i+1][j]) (an odd K's last pair padded with 0): half the size. Inference packs once (layers/packed_linear.h); the
 // training path packs per step, as its weights change at every step.
 struct PackedB {
   std::vector<float> data;
