@@ -8,6 +8,9 @@
 //   max_ms over all calls (every scene, every iteration), open_ms: Predictor::open (reading the
 //   checkpoint, building the model) in the same process, first_ms: the first call after it (the
 //   first scene; its steady-state time is BM_MarginalSceneCost/08a8b0c9).
+// BM_Latency/<model>/threads:T/bf16 (CPUs with AVX512-BF16): the same with
+//   PredictorOptions::precision = "bf16"; counter max_dev_m: the largest difference of a world
+//   coordinate from the fp32 Predictor's, over every scene (metres).
 // BM_MarginalSceneCost/<scene>: SIMPL's call for one scene (the marginal cost of one more real
 //   scene in `jointpred predict`, file reading aside) next to the reference's preprocessing +
 //   forward of the same scene (docs/simpl-spec.md §9 Table 3, (a) driver + (c) forward): ratio.
@@ -22,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/model_factory.h"
 #include "jp/predict/session.h"
 #include "jp/serialize/checkpoint.h"
@@ -80,7 +84,7 @@ double percentile(std::vector<double> v, double q) {
   return v[i];
 }
 
-void BM_Latency(benchmark::State& state, std::string name, int threads) {
+void BM_Latency(benchmark::State& state, std::string name, int threads, std::string precision) {
   if (!shared().error.empty()) {
     state.SkipWithError(("shared scenes: " + shared().error + " (set JP_SHARED_DIR)").c_str());
     return;
@@ -88,6 +92,7 @@ void BM_Latency(benchmark::State& state, std::string name, int threads) {
   const fs::path ckpt = checkpoint_of(name);
   jp::PredictorOptions options;
   options.threads = threads;
+  options.precision = precision;
   const auto t0 = Clock::now();
   auto predictor = jp::Predictor::open(ckpt, options);
   const double open_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -119,7 +124,22 @@ void BM_Latency(benchmark::State& state, std::string name, int threads) {
   state.counters["open_ms"] = open_ms;
   state.counters["first_ms"] = first_ms;
   state.counters["calls"] = static_cast<double>(ms.size());
-  state.SetLabel(name);
+  if (precision != "fp32") {
+    // How far the worlds move from fp32's: the largest coordinate difference over every scene.
+    options.precision = "fp32";
+    auto fp32 = jp::Predictor::open(ckpt, options);
+    double dev = 0;
+    for (const auto& s : scenarios) {
+      auto a = predictor->predict(s.scenario, s.map);
+      auto b = fp32->predict(s.scenario, s.map);
+      if (!a || !b) continue;
+      for (size_t i = 0; i < a->pred_W.size(); ++i) {
+        dev = std::max(dev, std::abs(a->pred_W[i] - b->pred_W[i]));
+      }
+    }
+    state.counters["max_dev_m"] = dev;
+  }
+  state.SetLabel(name + (precision == "fp32" ? "" : " " + precision));
 }
 
 void BM_MarginalSceneCost(benchmark::State& state, size_t index) {
@@ -156,14 +176,22 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_latency: %s (set JP_SHARED_DIR)\n", shared().error.c_str());
     return 1;
   }
-  for (const char* model : kModels) {
-    for (int threads : {1, 2}) {
-      const std::string name =
-          std::string("BM_Latency/") + model + "/threads:" + std::to_string(threads);
-      benchmark::RegisterBenchmark(name.c_str(), BM_Latency, std::string(model), threads)
-          ->Unit(benchmark::kMillisecond)
-          ->UseRealTime()
-          ->MinTime(1.0);
+  std::vector<std::string> precisions = {"fp32"};
+  if (jp::models::kernels::isa_supported(jp::models::kernels::KernelIsa::kAvx512Bf16)) {
+    precisions.push_back("bf16");
+  }
+  for (const auto& precision : precisions) {
+    for (const char* model : kModels) {
+      for (int threads : {1, 2}) {
+        std::string name =
+            std::string("BM_Latency/") + model + "/threads:" + std::to_string(threads);
+        if (precision != "fp32") name += "/" + precision;
+        benchmark::RegisterBenchmark(name.c_str(), BM_Latency, std::string(model), threads,
+                                     precision)
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime()
+            ->MinTime(1.0);
+      }
     }
   }
   for (size_t i = 0; i < shared().scenarios.size(); ++i) {

@@ -5,12 +5,14 @@
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include "jp/models/decoders/mlp_decoder.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/simpl/simpl_model.h"
 #include "jp/serialize/checkpoint.h"
 #include "model_test_util.h"
@@ -263,6 +265,43 @@ TEST_F(SimplGoldenTest, BatchOfAllScenariosEqualsPerScene) {
     EXPECT_LT(max_abs_diff(one.trajectories, all[b].golden.at("out_reg")), 1e-4) << all[b].id;
     EXPECT_LT(max_abs_diff(one.probs, all[b].golden.at("out_cls")), 1e-4) << all[b].id;
   }
+}
+
+// PredictorOptions::precision "bf16" (kernels::KernelIsa::kAvx512Bf16, skipped without
+// AVX512-BF16): the GEMMs' inputs rounded to bfloat16 move the reference's outputs by bfloat16's
+// rounding only, and the same model back on fp32 packs is exact again.
+TEST_F(SimplGoldenTest, Bf16KernelsStayWithinBfloat16RoundingOfTheReference) {
+  if (!kernels::isa_supported(kernels::KernelIsa::kAvx512Bf16)) {
+    GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  }
+  const auto all = scenes();
+  ASSERT_FALSE(all.empty());
+  model()->set_fusion_path(FusionPath::kFused);
+  model()->prepare_inference(kernels::KernelIsa::kAvx512Bf16);
+  double worst_reg = 0, worst_cls = 0;
+  for (const auto& scene : all) {
+    torch::NoGradGuard no_grad;
+    const auto out = model()->forward(scene.batch);
+    const auto& reg = scene.golden.at("out_reg");
+    // Relative to the trajectories' scale (metres from the actor's origin).
+    const double e_reg = max_abs_diff(out.trajectories, reg) / reg.abs().max().item<double>();
+    const double e_cls = max_abs_diff(out.probs, scene.golden.at("out_cls"));
+    std::printf("bf16 %s N_a=%3ld N_l=%3ld reg %.2e (relative) cls %.2e\n",
+                scene.id.substr(0, 8).c_str(), static_cast<long>(scene.batch.num_actors[0]),
+                static_cast<long>(scene.batch.num_lanes[0]), e_reg, e_cls);
+    worst_reg = std::max(worst_reg, e_reg);
+    worst_cls = std::max(worst_cls, e_cls);
+    EXPECT_TRUE(torch::isfinite(out.trajectories).all().item<bool>());
+  }
+  model()->prepare_inference();
+  // Measured: 0.9-1.7 % of the trajectories' scale, probabilities within 3e-3 (8 scenes).
+  EXPECT_LT(worst_reg, 5e-2);
+  EXPECT_LT(worst_cls, 1e-2);
+  // Not exact: the rounding is there (a bf16 pack that fell back to fp32 would give < 1e-5).
+  EXPECT_GT(worst_reg, 1e-5);
+  torch::NoGradGuard no_grad;
+  const auto again = model()->forward(all.front().batch);
+  EXPECT_LT(max_abs_diff(again.trajectories, all.front().golden.at("out_reg")), 1e-4);
 }
 
 // On a GPU (skipped without one): every path on CUDA tensors (the fused CPU kernels fall back to

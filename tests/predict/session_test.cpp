@@ -2,6 +2,8 @@
 // batched calls equal single ones, bad input as error values (never an abort), and concurrent
 // calls from several threads giving exactly the sequential results, also for the CVAE's seeded
 // samples.
+#include "jp/predict/session.h"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -11,7 +13,7 @@
 #include <thread>
 
 #include "jp/data/scene_cache.h"
-#include "jp/predict/session.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/scene/simpl_scene.h"
 #include "jp/synth/generator.h"
 #include "jp/train/trainer.h"
@@ -60,9 +62,8 @@ const fs::path& simpl_checkpoint() {
   return path;
 }
 const fs::path& cvae_checkpoint() {
-  static const fs::path path =
-      trained("cvae", {"model.kind=cvae", "loss.kind=elbo", "model.cvae_sft_layers=1",
-                       "model.latent_dim=4"});
+  static const fs::path path = trained("cvae", {"model.kind=cvae", "loss.kind=elbo",
+                                                "model.cvae_sft_layers=1", "model.latent_dim=4"});
   return path;
 }
 
@@ -122,6 +123,12 @@ TEST(Predictor, BadInputIsAnErrorValue) {
   auto tpu = Predictor::open(simpl_checkpoint(), on_tpu);
   ASSERT_FALSE(tpu);
   EXPECT_NE(tpu.error().find("device 'tpu'"), std::string::npos) << tpu.error();
+  PredictorOptions half;
+  half.precision = "fp16";
+  auto fp16 = Predictor::open(simpl_checkpoint(), half);
+  ASSERT_FALSE(fp16);
+  EXPECT_NE(fp16.error().find("precision must be fp32 or bf16, got 'fp16'"), std::string::npos)
+      << fp16.error();
 
   auto predictor = Predictor::open(simpl_checkpoint());
   ASSERT_TRUE(predictor) << predictor.error();
@@ -143,12 +150,48 @@ TEST(Predictor, BadInputIsAnErrorValue) {
   ASSERT_FALSE(r3);
   EXPECT_NE(r3.error().find("at most 6 worlds"), std::string::npos) << r3.error();
   // One bad scenario in a batch leaves the others.
-  std::vector<ScenarioInput> mixed = {{&input.scenario, &input.map}, {&nan, &input.map},
-                                      {&input.scenario, nullptr}};
+  std::vector<ScenarioInput> mixed = {
+      {&input.scenario, &input.map}, {&nan, &input.map}, {&input.scenario, nullptr}};
   auto results = predictor->predict(mixed);
   EXPECT_TRUE(results[0]);
   EXPECT_FALSE(results[1]);
   EXPECT_FALSE(results[2]);
+}
+
+// precision "bf16": the GEMMs on bfloat16 inputs where the CPU has AVX512-BF16 (the worlds
+// close to fp32's), a one-line error naming the instruction set where it has not.
+TEST(Predictor, Bf16PrecisionOnTheCpusThatHaveIt) {
+  PredictorOptions options;
+  options.precision = "bf16";
+  auto bf16 = Predictor::open(simpl_checkpoint(), options);
+  if (!models::kernels::isa_supported(models::kernels::KernelIsa::kAvx512Bf16)) {
+    ASSERT_FALSE(bf16);
+    EXPECT_NE(bf16.error().find("needs a CPU with AVX512-BF16"), std::string::npos) << bf16.error();
+    return;
+  }
+  ASSERT_TRUE(bf16) << bf16.error();
+  auto fp32 = Predictor::open(simpl_checkpoint());
+  ASSERT_TRUE(fp32) << fp32.error();
+  for (const auto& input : scenarios(0, 3)) {
+    WorldsOptions naive;  // the model's own modes: no discrete choice between combinations
+    naive.assembly = joint::WorldAssembly::kNaive;
+    auto a = bf16->predict(input.scenario, input.map, naive);
+    auto b = fp32->predict(input.scenario, input.map, naive);
+    ASSERT_TRUE(a && b);
+    ASSERT_EQ(a->pred_W.size(), b->pred_W.size());
+    double dev = 0, scale = 0;
+    for (size_t i = 0; i < a->pred_W.size(); ++i) {
+      dev = std::max(dev, std::abs(a->pred_W[i] - b->pred_W[i]));
+    }
+    for (size_t i = 0; i + 1 < b->pred_W.size(); i += 2) {
+      scale =
+          std::max(scale, std::hypot(b->pred_W[i] - b->pred_W[0], b->pred_W[i + 1] - b->pred_W[1]));
+    }
+    std::printf("bf16 against fp32: largest difference %.2e m, trajectories' extent %.2f m\n", dev,
+                scale);
+    EXPECT_GT(dev, 0.0);                                       // the rounding is there
+    EXPECT_LT(dev, 2e-3 * scale + 1e-2) << "scale " << scale;  // and only the rounding
+  }
 }
 
 // Several threads share one Predictor (the documented use): each call with its own seed gets

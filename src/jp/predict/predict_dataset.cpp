@@ -42,6 +42,7 @@ Expected<PredictResult> predict_dataset(const PredictOptions& options) {
   PredictorOptions opened;
   opened.device = options.device;
   opened.threads = options.threads;
+  opened.precision = options.precision;
   opened.batch_size = options.batch_size;
   opened.scene = options.scene;
   JP_ASSIGN_OR_RETURN(Predictor predictor, Predictor::open(options.checkpoint, opened));

@@ -23,6 +23,7 @@ struct PredictOptions {
   std::filesystem::path data;        // AV2 tree, split folder, scenario folder or file
   std::string device = "cpu";        // cpu | cuda | cuda:N
   int threads = 1;                   // torch + OpenBLAS threads; 0: all cores (models/threads.h)
+  std::string precision = "fp32";    // fp32 | bf16 (PredictorOptions::precision)
   int64_t batch_size = 16;           // scenes per forward pass
   // nullopt: what the model was trained for (recombine for marginal models, scene for joint).
   std::optional<joint::WorldAssembly> worlds;

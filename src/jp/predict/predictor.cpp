@@ -18,7 +18,7 @@
 namespace jp::predict {
 
 Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
-                                 const std::string& device_text) {
+                                 const std::string& device_text, models::kernels::KernelIsa isa) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(checkpoint, ec)) {
     return Error(checkpoint.string() + ": no such checkpoint file");
@@ -52,7 +52,7 @@ Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
     loaded.description = "SIMPL state dict";
   }
   loaded.model->to(device);
-  loaded.model->prepare_inference();  // eval mode, weights packed once for the CPU kernels
+  loaded.model->prepare_inference(isa);  // eval mode, weights packed once for the CPU kernels
   return loaded;
 }
 

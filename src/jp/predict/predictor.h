@@ -16,6 +16,7 @@
 #include "jp/core/status.h"
 #include "jp/data/scene_tensors.h"
 #include "jp/joint/recombination.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/model_output.h"
 #include "jp/models/motion_model.h"
 
@@ -29,9 +30,10 @@ struct LoadedModel {
 
 // Detects the format: our training checkpoint (its stored configuration gives the architecture
 // and the loss) or a reference / plain state dict (the default SIMPL AV2 architecture, marginal).
-// Eval mode, on `device`.
+// Eval mode, on `device`, the weights packed for the CPU kernels of `isa` (models::kernels).
 Expected<LoadedModel> load_model(const std::filesystem::path& checkpoint,
-                                 const std::string& device = "cpu");
+                                 const std::string& device = "cpu",
+                                 models::kernels::KernelIsa isa = models::kernels::best_isa());
 
 // The marginal forecast of one scene: every scored track of `scenario` (categories 2 and 3,
 // focal first), modes and probabilities from `output` (that scene's rows), and the scene

@@ -9,6 +9,7 @@
 
 #include "jp/data/scene_tensors.h"
 #include "jp/models/device.h"
+#include "jp/models/layers/sft_kernels.h"
 #include "jp/models/motion_model.h"
 #include "jp/models/threads.h"
 #include "jp/predict/predictor.h"
@@ -51,6 +52,22 @@ Status check_scenario(const av2::Scenario& scenario) {
   return {};
 }
 
+// The CPU kernels' instruction set for `precision` on `device`.
+Expected<models::kernels::KernelIsa> kernel_isa(const std::string& precision,
+                                                const torch::Device& device) {
+  using models::kernels::KernelIsa;
+  if (precision == "fp32") return models::kernels::best_isa();
+  if (precision != "bf16") return Error("precision must be fp32 or bf16, got '" + precision + "'");
+  if (!device.is_cpu()) {
+    return Error("precision bf16 is that of the CPU kernels; on " + device.str() + " use fp32");
+  }
+  if (!models::kernels::isa_supported(KernelIsa::kAvx512Bf16)) {
+    return Error(std::string("precision bf16 needs a CPU with AVX512-BF16; this one runs ") +
+                 models::kernels::isa_name(models::kernels::best_isa()) + " (use fp32)");
+  }
+  return KernelIsa::kAvx512Bf16;
+}
+
 }  // namespace
 
 Predictor::Predictor(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -65,9 +82,11 @@ Expected<Predictor> Predictor::open(const std::filesystem::path& checkpoint,
     JP_RETURN_IF_ERROR(options.scene.validate());
     auto device = models::parse_device(options.device);
     if (!device) return Error("Predictor: " + device.error());
+    auto isa = kernel_isa(options.precision, *device);
+    if (!isa) return Error("Predictor: " + isa.error());
     models::set_num_threads(models::resolve_threads(options.threads));
     auto state = std::make_unique<State>();
-    JP_ASSIGN_OR_RETURN(state->loaded, predict::load_model(checkpoint, options.device));
+    JP_ASSIGN_OR_RETURN(state->loaded, predict::load_model(checkpoint, options.device, *isa));
     state->device = *device;
     state->options = std::move(options);
     return Predictor(std::move(state));

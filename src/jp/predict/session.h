@@ -47,6 +47,10 @@ struct PredictorOptions {
   int threads = 1;             // torch + OpenBLAS threads, set at open(); 0: every core
   int64_t batch_size = 16;     // scenes per forward pass of a batched call
   scene::SceneOptions scene;   // preprocessing (the reference's by default)
+  // fp32 | bf16. bf16: the CPU kernels' GEMMs take their inputs rounded to bfloat16 and sum in
+  // fp32 (models::kernels::KernelIsa::kAvx512Bf16; CPUs with AVX512-BF16 only, else open()
+  // fails), twice the GEMM throughput; outputs move by bfloat16's rounding (docs/library.md).
+  std::string precision = "fp32";
 };
 
 struct WorldsOptions {

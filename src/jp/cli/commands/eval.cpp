@@ -41,6 +41,7 @@ struct EvalCliOptions {
   uint64_t seed = 0;
   int threads = 1;
   std::string device = "cpu";
+  std::string precision = "fp32";
   bool strict = false;  // a scenario left out is an error
 };
 
@@ -217,6 +218,7 @@ int run_eval(const EvalCliOptions& cli) {
     options.data = cli.data;
     options.threads = cli.threads;
     options.device = cli.device;
+    options.precision = cli.precision;
     options.num_worlds = cli.num_worlds;
     options.require_future = true;  // test-split scenes have nothing to be scored against
     auto assembly = predict::parse_worlds_choice(cli.worlds);
@@ -354,6 +356,9 @@ Command add_eval_command(CLI::App& root) {
   app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--device", o->device, "cpu, cuda or cuda:N");
+  app->add_option("--precision", o->precision,
+                  "with --checkpoint: fp32, or bf16 (the CPU kernels' GEMMs on bfloat16 inputs)")
+      ->check(CLI::IsMember({"fp32", "bf16"}));
   app->add_flag("--strict", o->strict,
                 "fail on a scenario without ground truth or with a broken one, instead of "
                 "leaving it out and counting it");

@@ -29,6 +29,7 @@ struct PredictCliOptions {
   std::string submission_out;  // default: <out>.parquet beside the JSON
   std::string device = "cpu";
   int threads = 1;
+  std::string precision = "fp32";
   int64_t batch_size = 16;
 };
 
@@ -38,6 +39,7 @@ int run_predict(const PredictCliOptions& cli) {
   options.data = cli.data;
   options.device = cli.device;
   options.threads = cli.threads;
+  options.precision = cli.precision;
   options.batch_size = cli.batch_size;
   options.num_worlds = cli.num_worlds;
   options.with_gt = cli.with_gt;
@@ -96,6 +98,10 @@ Command add_predict_command(CLI::App& root) {
   app->add_option("--threads", o->threads, "torch + OpenBLAS threads (default 1; 0: all cores)")
       ->check(CLI::NonNegativeNumber);
   app->add_option("--batch-size", o->batch_size, "scenes per forward pass")->check(CLI::PositiveNumber);
+  app->add_option("--precision", o->precision,
+                  "fp32, or bf16: the CPU kernels' GEMMs on bfloat16 inputs (AVX512-BF16 CPUs; "
+                  "faster, outputs move by bfloat16's rounding)")
+      ->check(CLI::IsMember({"fp32", "bf16"}));
   return {app, [o] { return run_predict(*o); }};
 }
 
