@@ -11,6 +11,8 @@
 //   path alternating in one loop; path_ratio = reference path / fused on the same machine state.
 // BM_SimplForwardBatch/<B>/<N_a>/<N_l>: the default forward of B such scenes in one batch;
 //   counter ms_per_scene (B = 1 and 16: the GPU check's "forward time per scene").
+// BM_SimplForwardIsa/<isa>/<N_a>/<N_l>: the fused forward with the packed kernels of each ISA this
+//   CPU has (avx512-bf16: the GEMMs on bfloat16 inputs, PredictorOptions::precision "bf16").
 // BM_ActorNetKernelsVsAten/<N_a>: ActorNet alone, its channels-last CPU kernels and the ATen
 //   modules alternately in one loop; ratio = ATen / kernels.
 // Paths: fused (default, tiled in-cache SFT kernels), factorized (ATen, split projection +
@@ -304,8 +306,9 @@ void register_threads() {
       benchmark::RegisterBenchmark(name.c_str(),
                                    [threads, na = na, nl = nl](benchmark::State& state) {
                                      jp::models::set_num_threads(threads);
+                                     const auto ref = kReferenceGridMs.find({na, nl});
                                      run_forward(state, grid_scene(na, nl), FusionPath::kFused,
-                                                 kReferenceGridMs.at({na, nl}));
+                                                 ref != kReferenceGridMs.end() ? ref->second : 0);
                                      jp::models::set_num_threads(1);
                                    })
           ->Unit(benchmark::kMillisecond)
@@ -318,17 +321,21 @@ void register_threads() {
 // what a CPU without AVX-512 would run, on this one.
 void register_isas() {
   using jp::models::kernels::KernelIsa;
-  for (KernelIsa isa : {KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
+  for (KernelIsa isa :
+       {KernelIsa::kAvx512Bf16, KernelIsa::kAvx512, KernelIsa::kAvx2, KernelIsa::kGeneric}) {
     if (!jp::models::kernels::isa_supported(isa)) continue;
-    for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {64, 64}}) {
+    // 12 / 189: the shape of the largest shared real scene (0a0af725), which sets the p99 of
+    // bench_latency.
+    for (auto [na, nl] : {std::pair<int64_t, int64_t>{16, 64}, {64, 64}, {12, 189}}) {
       const std::string name = std::string("BM_SimplForwardIsa/") +
                                jp::models::kernels::isa_name(isa) + "/" + std::to_string(na) + "/" +
                                std::to_string(nl);
       benchmark::RegisterBenchmark(name.c_str(),
                                    [isa, na = na, nl = nl](benchmark::State& state) {
                                      model()->prepare_inference(isa);
+                                     const auto ref = kReferenceGridMs.find({na, nl});
                                      run_forward(state, grid_scene(na, nl), FusionPath::kFused,
-                                                 kReferenceGridMs.at({na, nl}));
+                                                 ref != kReferenceGridMs.end() ? ref->second : 0);
                                      model()->prepare_inference();
                                    })
           ->Unit(benchmark::kMillisecond)
