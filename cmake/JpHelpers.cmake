@@ -36,6 +36,7 @@ function(jp_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} jp_test_support GTest::gtest_main jp_warnings)
   if(ARG_TORCH)
     target_precompile_headers(${name} REUSE_FROM jp_torch_pch)
+    target_link_libraries(${name} PRIVATE jp_test_torch_seed)  # tests/support/torch_seed.cpp
   endif()
   set(labels unit)
   if(ARG_LABELS)

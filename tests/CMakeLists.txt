@@ -5,6 +5,12 @@ add_library(jp_test_support STATIC support/shared_dir.cpp support/run_binary.cpp
 target_include_directories(jp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(jp_test_support PRIVATE JP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(jp_test_support PUBLIC GTest::gtest jp_warnings)
+if(JP_WITH_TORCH)
+  # Every torch test process starts from one seed of LibTorch's global generator.
+  add_library(jp_test_torch_seed OBJECT support/torch_seed.cpp)
+  target_link_libraries(jp_test_torch_seed PRIVATE jp_torch jp_warnings)
+  target_precompile_headers(jp_test_torch_seed REUSE_FROM jp_torch_pch)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(io)

@@ -165,6 +165,9 @@ double relative_error(const torch::Tensor& ours, const torch::Tensor& expected) 
 }
 
 TEST(ActorNetTrainKernelsTest, ConvNormMatchesTheAtenModulesAndTheirGradients) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(201);
   // Kernel 3 and the downsampling kernel 1, strides 1 and 2, with and without residual and ReLU;
   // the first layer's 14 input channels (d_x and d_W on ATen's mm: 3 x 14 is no multiple of 16).
   struct Case {
@@ -270,7 +273,16 @@ std::pair<torch::Tensor, std::map<std::string, torch::Tensor>> output_and_grads(
   return {out.detach(), grads};
 }
 
+// The bounds hold for a given draw of weights, not for every one: over 40 draws (seeds 0-39 of
+// the 14/128/4 configuration, batches 3 and 17), 77 of the 80 cases agreed within 1.2e-6 and 3
+// differed by 2.5e-4 to 3.5e-3 in one parameter's gradient. There a pre-activation lies within
+// float rounding of zero, and the two fp32 paths take different sides of a ReLU. Against a
+// float64 computation, ATen's fp32 gradient was the one that differed in two of the three cases.
+// Unseeded, the test drew new weights in every process and failed in 2 of 12 runs under load.
 TEST(ActorNetTrainKernelsTest, GradientsEqualTheAtenPath) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(202);
   for (auto [channels, hidden, scales, length] :
        std::vector<std::tuple<int64_t, int64_t, int64_t, int64_t>>{
            {14, 128, 4, 48}, {6, 32, 3, 60}, {3, 32, 1, 5}}) {
@@ -302,6 +314,9 @@ TEST(ActorNetTrainKernelsTest, GradientsEqualTheAtenPath) {
 }
 
 TEST(ActorNetTrainKernelsTest, OffByDefault) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(203);
   ActorNet net(ActorNetOptions{});
   perturb(*net, 11);
   auto x = torch::randn({5, 14, 48});
@@ -319,6 +334,9 @@ TEST(ActorNetTrainKernelsTest, OffByDefault) {
 }
 
 TEST(ActorNetTrainKernelsTest, InputGradientsAndFrozenBlocks) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(204);
   ActorNet net(ActorNetOptions{});
   perturb(*net, 9);
   net->set_train_kernels(true);
@@ -353,6 +371,9 @@ TEST(ActorNetTrainKernelsTest, InputGradientsAndFrozenBlocks) {
 }
 
 TEST(ActorNetTrainKernelsTest, GradientsDoNotDependOnTheThreadCount) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(205);
   ActorNet net(ActorNetOptions{});
   perturb(*net, 10);
   net->set_train_kernels(true);
@@ -381,6 +402,9 @@ TEST(Conv1dKernelsTest, UpsampleAddMatchesInterpolate) {
 }
 
 TEST(ActorNetKernelsTest, Res1dAndConvBlockMatchAten) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(206);
   torch::NoGradGuard no_grad;
   // Identity and downsampling shortcuts, odd and even lengths at stride 2.
   for (auto [cin, cout, stride] : std::vector<std::tuple<int64_t, int64_t, int64_t>>{
@@ -412,6 +436,9 @@ TEST(ActorNetKernelsTest, Res1dAndConvBlockMatchAten) {
 }
 
 TEST(ActorNetKernelsTest, KernelsEqualAtenPath) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(207);
   for (auto [channels, hidden, scales, length] :
        std::vector<std::tuple<int64_t, int64_t, int64_t, int64_t>>{
            {14, 128, 4, 48}, {14, 128, 4, 8}, {6, 32, 3, 60}, {3, 24, 1, 5}}) {
@@ -440,6 +467,9 @@ TEST(ActorNetKernelsTest, KernelsEqualAtenPath) {
 }
 
 TEST(ActorNetKernelsTest, ThreadCountDoesNotChangeTheResult) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(208);
   ActorNet net(ActorNetOptions{});
   perturb(*net, 4);
   torch::NoGradGuard no_grad;
@@ -454,6 +484,9 @@ TEST(ActorNetKernelsTest, ThreadCountDoesNotChangeTheResult) {
 }
 
 TEST(ActorNetKernelsTest, InferenceKernelsOnlyWithoutGradients) {
+  // Seeded before the modules are built: their initial weights come from the global generator,
+  // which LibTorch seeds nondeterministically per process.
+  torch::manual_seed(209);
   ActorNet net(ActorNetOptions{});
   perturb(*net, 5);
   auto x = torch::randn({4, 14, 48});

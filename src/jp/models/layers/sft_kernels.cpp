@@ -687,38 +687,28 @@ void check_packed(const PackedB& b, const char* what) {
            what, ": bad packed matrix (K ", b.k, ", N ", b.n, ")");
 }
 
-// B [K, N], element (kk, j) = at(kk, j), into the panels of `isa` (see PackedB).
+// B [K, N], element (kk, j) = at(kk, j), packed as bfloat16 pairs for kAvx512Bf16 (see PackedB).
 template <class At>
-PackedB pack_panels(int64_t k, int64_t n, KernelIsa isa, const At& at) {
+PackedB pack_bf16_pairs(int64_t k, int64_t n, const At& at) {
   PackedB b;
   b.k = k;
   b.n = n;
-  b.isa = isa;
-  b.data.resize(static_cast<size_t>(packed_words(k, n, isa)));
-  const int64_t panel = panel_width(isa);
+  b.isa = KernelIsa::kAvx512Bf16;
+  b.data.resize(static_cast<size_t>(packed_words(k, n, b.isa)));
+  const int64_t panel = panel_width(b.isa);
+  const int64_t k2 = (k + 1) / 2;
   float* out = b.data.data();
-  if (isa == KernelIsa::kAvx512Bf16) {
-    const int64_t k2 = (k + 1) / 2;
-    for (int64_t col0 = 0; col0 < n; col0 += panel) {
-      const int64_t width = std::min(panel, n - col0);
-      for (int64_t i = 0; i < k2; ++i) {
-        for (int64_t j = 0; j < width; ++j) {
-          const uint32_t lo = to_bf16(at(2 * i, col0 + j));
-          const uint32_t hi = 2 * i + 1 < k ? to_bf16(at(2 * i + 1, col0 + j)) : 0u;
-          const uint32_t word = lo | (hi << 16);
-          std::memcpy(out + i * width + j, &word, sizeof word);
-        }
-      }
-      out += k2 * width;
-    }
-    return b;
-  }
   for (int64_t col0 = 0; col0 < n; col0 += panel) {
     const int64_t width = std::min(panel, n - col0);
-    for (int64_t kk = 0; kk < k; ++kk) {
-      for (int64_t j = 0; j < width; ++j) out[kk * width + j] = at(kk, col0 + j);
+    for (int64_t i = 0; i < k2; ++i) {
+      for (int64_t j = 0; j < width; ++j) {
+        const uint32_t lo = to_bf16(at(2 * i, col0 + j));
+        const uint32_t hi = 2 * i + 1 < k ? to_bf16(at(2 * i + 1, col0 + j)) : 0u;
+        const uint32_t word = lo | (hi << 16);
+        std::memcpy(out + i * width + j, &word, sizeof word);
+      }
     }
-    out += k * width;
+    out += k2 * width;
   }
   return b;
 }
@@ -809,6 +799,8 @@ KernelIsa best_isa() {
   return isa;
 }
 
+namespace {
+// The CPU has AVX512-BF16 besides the AVX-512 of best_isa().
 bool bf16_supported() {
   static const bool yes = [] {
 #ifdef JP_HAVE_BF16_VARIANT
@@ -820,6 +812,7 @@ bool bf16_supported() {
   }();
   return yes;
 }
+}  // namespace
 
 bool isa_supported(KernelIsa isa) {
   if (isa == KernelIsa::kAvx512Bf16) return bf16_supported();
@@ -846,7 +839,7 @@ PackedB pack_linear_weight(const float* w, int64_t n, int64_t k, int64_t ldw, Ke
            ", K ", k, ", ldw ", ldw);
   JP_CHECK(isa_supported(isa), "pack_linear_weight: ", isa_name(isa), " not supported here");
   if (isa == KernelIsa::kAvx512Bf16) {
-    return pack_panels(k, n, isa, [&](int64_t kk, int64_t j) { return w[j * ldw + kk]; });
+    return pack_bf16_pairs(k, n, [&](int64_t kk, int64_t j) { return w[j * ldw + kk]; });
   }
   PackedB b;
   b.k = k;
@@ -879,7 +872,7 @@ PackedB pack_matrix(const float* b, int64_t k, int64_t n, int64_t ldb, KernelIsa
            ", ldb ", ldb);
   JP_CHECK(isa_supported(isa), "pack_matrix: ", isa_name(isa), " not supported here");
   if (isa == KernelIsa::kAvx512Bf16) {
-    return pack_panels(k, n, isa, [&](int64_t kk, int64_t j) { return b[kk * ldb + j]; });
+    return pack_bf16_pairs(k, n, [&](int64_t kk, int64_t j) { return b[kk * ldb + j]; });
   }
   PackedB packed;
   packed.k = k;
