@@ -128,6 +128,10 @@ void BM_Latency(benchmark::State& state, std::string name, int threads, std::str
     // How far the worlds move from fp32's: the largest coordinate difference over every scene.
     options.precision = "fp32";
     auto fp32 = jp::Predictor::open(ckpt, options);
+    if (!fp32) {
+      state.SkipWithError(fp32.error().c_str());
+      return;
+    }
     double dev = 0;
     for (const auto& s : scenarios) {
       auto a = predictor->predict(s.scenario, s.map);

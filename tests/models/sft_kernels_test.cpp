@@ -2,8 +2,6 @@
 // against bmm + softmax + bmm, sender counts rising and falling between calls so that the
 // per-thread weight buffer grows; the packed GEMM and the fused memory + edge-update tile against
 // linear / layer_norm / relu, for every instruction set this CPU supports.
-#include "jp/models/layers/sft_kernels.h"
-
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -11,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "jp/models/layers/sft_kernels.h"
 #include "model_test_util.h"
 
 namespace jp::models {
@@ -87,8 +86,8 @@ TEST(SftKernelsTest, PackedGemmMatchesMatmulForEveryIsaAndShape) {
   };
   // D = 128 (the SFT), ActorNet's convolution shapes (3 C x O), a remainder panel of 16 columns
   // after panels of 32 (48, 80), odd K, and the largest supported sizes.
-  const std::vector<Shape> shapes = {{128, 128}, {42, 32}, {384, 128}, {16, 16},
-                                     {100, 48},  {7, 80},  {768, 256}, {1024, 1024}};
+  const std::vector<Shape> shapes = {{128, 128}, {42, 32},  {384, 128}, {16, 16},
+                                     {100, 48},  {7, 80},   {768, 256}, {1024, 1024}};
   for (KernelIsa isa : supported_isas()) {
     for (const auto& [k, n] : shapes) {
       for (int64_t m : {0, 1, 5, 6, 12, 13, 37, 389}) {
@@ -199,9 +198,10 @@ TEST(SftKernelsTest, TransposedGemmAccumulatesATransposeBForEveryIsaAndShape) {
           auto c = c0.clone();
           kernels::gemm_tn_acc(a_wide.data_ptr<float>(), m + 3, b_wide.data_ptr<float>() + 16,
                                n + 16, c.data_ptr<float>(), m, n, k, isa);
-          auto expected =
-              c0.to(torch::kDouble) + at::mm(a.t().to(torch::kDouble), b.to(torch::kDouble));
-          EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected), 2e-5 * std::sqrt(double(k + 1)));
+          auto expected = c0.to(torch::kDouble) + at::mm(a.t().to(torch::kDouble),
+                                                         b.to(torch::kDouble));
+          EXPECT_LT(max_abs_diff(c.to(torch::kDouble), expected),
+                    2e-5 * std::sqrt(double(k + 1)));
         }
       }
     }
@@ -240,8 +240,8 @@ TileReference reference_tile(const torch::Tensor& edge, const torch::Tensor& w_e
   auto out = d(edge).clone();
   if (edge_pairs > 0) {
     auto e = out.narrow(0, 0, edge_pairs);
-    auto g = at::layer_norm(at::linear(mem.narrow(0, 0, edge_pairs), d(w_pe), d(bias)), {de}, d(gg),
-                            d(gb), 1e-5)
+    auto g = at::layer_norm(at::linear(mem.narrow(0, 0, edge_pairs), d(w_pe), d(bias)), {de},
+                            d(gg), d(gb), 1e-5)
                  .relu();
     e.copy_(at::layer_norm(e + g, {de}, d(eg), d(eb), 1e-5));
   }
@@ -315,7 +315,8 @@ TEST(SftKernelsTest, MemoryEdgeTileRejectsMismatchedPackings) {
   if (!kernels::isa_supported(KernelIsa::kAvx2)) GTEST_SKIP() << "needs two instruction sets";
   auto w = torch::randn({32, 32});
   const auto pm = kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kAvx2);
-  const auto pe = kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kGeneric);
+  const auto pe =
+      kernels::pack_linear_weight(w.data_ptr<float>(), 32, 32, 32, KernelIsa::kGeneric);
   auto e = torch::randn({4, 32}), mem = torch::empty({4, 32}), v = torch::randn({4, 32});
   kernels::MemoryEdgeTile t;
   t.edge = e.data_ptr<float>();

@@ -2,8 +2,6 @@
 // batched calls equal single ones, bad input as error values (never an abort), and concurrent
 // calls from several threads giving exactly the sequential results, also for the CVAE's seeded
 // samples.
-#include "jp/predict/session.h"
-
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -14,6 +12,7 @@
 
 #include "jp/data/scene_cache.h"
 #include "jp/models/layers/sft_kernels.h"
+#include "jp/predict/session.h"
 #include "jp/scene/simpl_scene.h"
 #include "jp/synth/generator.h"
 #include "jp/train/trainer.h"
@@ -62,8 +61,9 @@ const fs::path& simpl_checkpoint() {
   return path;
 }
 const fs::path& cvae_checkpoint() {
-  static const fs::path path = trained("cvae", {"model.kind=cvae", "loss.kind=elbo",
-                                                "model.cvae_sft_layers=1", "model.latent_dim=4"});
+  static const fs::path path =
+      trained("cvae", {"model.kind=cvae", "loss.kind=elbo", "model.cvae_sft_layers=1",
+                       "model.latent_dim=4"});
   return path;
 }
 
@@ -150,8 +150,8 @@ TEST(Predictor, BadInputIsAnErrorValue) {
   ASSERT_FALSE(r3);
   EXPECT_NE(r3.error().find("at most 6 worlds"), std::string::npos) << r3.error();
   // One bad scenario in a batch leaves the others.
-  std::vector<ScenarioInput> mixed = {
-      {&input.scenario, &input.map}, {&nan, &input.map}, {&input.scenario, nullptr}};
+  std::vector<ScenarioInput> mixed = {{&input.scenario, &input.map}, {&nan, &input.map},
+                                      {&input.scenario, nullptr}};
   auto results = predictor->predict(mixed);
   EXPECT_TRUE(results[0]);
   EXPECT_FALSE(results[1]);
